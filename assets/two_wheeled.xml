@@ -1,0 +1,80 @@
+<!-- A two-wheeled differential-drive robot, Menagerie style.
+
+Robot contract (what the reach_avoid arena and task rely on; a robot variant must keep it):
+  - body "robot" with a free joint "root": the robot's pose is this body's pose,
+    its heading is the body's x axis;
+  - geom "chassis": a cylinder (or sphere) whose size[0] is the robot's radius;
+  - site "sensor": where the two omnidirectional visual sensors sit (rays are cast
+    horizontally from it);
+  - actuators "left" and "right": wheel-speed (velocity) actuators; the task maps an
+    action in [-0.5, 0.5] linearly onto each actuator's ctrlrange;
+  - camera "follow": a camera that moves with the robot;
+  - no geom in groups 4 (goal) or 5 (obstacle); collision geoms have contype 1 and
+    conaffinity 3 so they touch the floor, the walls and the obstacle (contype 2).
+-->
+<mujoco model="two_wheeled">
+  <compiler angle="radian"/>
+
+  <default>
+    <default class="two_wheeled">
+      <geom contype="1" conaffinity="3" friction="1 0.005 0.0001"/>
+      <default class="visual">
+        <geom group="2" contype="0" conaffinity="0" density="0"/>
+      </default>
+      <default class="collision">
+        <geom group="3"/>
+      </default>
+      <default class="wheel">
+        <joint type="hinge" axis="0 1 0" damping="0.01" armature="0.001"/>
+        <geom type="cylinder" size="0.1 0.025" euler="1.5707963 0 0" mass="0.2" group="3"/>
+        <default class="wheel_visual">
+          <geom group="2" contype="0" conaffinity="0" mass="0" rgba="0.1 0.1 0.1 1"/>
+        </default>
+      </default>
+      <default class="caster">
+        <!-- Frictionless ball supports: they only hold the chassis up. -->
+        <geom type="sphere" size="0.048" friction="0 0 0" condim="1" priority="1" mass="0.05" group="3"/>
+      </default>
+      <!-- Wheel speed in rad/s: 15 rad/s x 0.1 m wheel radius = 1.5 m/s top speed. -->
+      <general dyntype="none" gaintype="fixed" biastype="affine" gainprm="1.0" biasprm="0 0 -1.0"
+               ctrlrange="-15 15" forcelimited="true" forcerange="-1.5 1.5"/>
+    </default>
+  </default>
+
+  <asset>
+    <material name="chassis" rgba="0.15 0.35 0.85 1"/>
+    <material name="heading" rgba="1 0.85 0.1 1"/>
+  </asset>
+
+  <worldbody>
+    <body name="robot" pos="0 0 0.1" childclass="two_wheeled">
+      <freejoint name="root"/>
+      <camera name="follow" mode="trackcom" pos="0 -5 4.5" xyaxes="1 0 0 0 0.67 0.74" fovy="60"/>
+      <geom name="chassis" class="collision" type="cylinder" size="0.5 0.06" pos="0 0 0.16" mass="2"/>
+      <geom name="chassis_visual" class="visual" type="cylinder" size="0.5 0.06" pos="0 0 0.16" material="chassis"/>
+      <geom name="heading_marker" class="visual" type="box" size="0.12 0.04 0.01" pos="0.34 0 0.225" material="heading"/>
+      <geom name="front_caster" class="caster" pos="0.35 0 -0.05"/>
+      <geom name="rear_caster" class="caster" pos="-0.35 0 -0.05"/>
+      <site name="sensor" pos="0 0 0.3" size="0.03" rgba="1 1 1 1" group="2"/>
+      <body name="left_wheel" pos="0 0.3 0">
+        <joint name="left_wheel" class="wheel"/>
+        <geom name="left_wheel" class="wheel"/>
+      </body>
+      <body name="right_wheel" pos="0 -0.3 0">
+        <joint name="right_wheel" class="wheel"/>
+        <geom name="right_wheel" class="wheel"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <velocity name="left" joint="left_wheel" class="two_wheeled" kv="1.0" ctrlrange="-15 15"
+              forcelimited="true" forcerange="-1.5 1.5"/>
+    <velocity name="right" joint="right_wheel" class="two_wheeled" kv="1.0" ctrlrange="-15 15"
+              forcelimited="true" forcerange="-1.5 1.5"/>
+  </actuator>
+
+  <keyframe>
+    <key name="home" qpos="0 0 0.1 1 0 0 0 0 0"/>
+  </keyframe>
+</mujoco>

@@ -1,0 +1,438 @@
+"""Reach-avoid: a two-wheeled robot reaches a goal while avoiding an obstacle.
+
+The task of Shibata & Goto (RLDM 2017, Fig. 5) in MuJoCo. A 20 x 20 field centred at the
+origin with walls at +-10; a goal disc of radius 1 at (0, 8); an obstacle of radius 1.5 and
+the robot (radius 0.5) placed at random, the robot with a random heading, every episode.
+
+Observation: two omnidirectional visual sensors of 72 cells (5 degrees each, cell 0 on the
+heading, counter-clockwise): ``goal`` sees only the goal, ``obstacle`` only the obstacle
+(see ``tasks.vision``). Action: two wheel commands in [-0.5, 0.5] (left, right), clipped to
+that range and mapped linearly onto the wheel actuators' speed range (0.5 = full forward).
+Reward: ``goal_reward`` when the robot comes into the goal area (the episode ends there with
+discount 0), ``obstacle_penalty`` on each step the robot touches the obstacle, 0 otherwise.
+Episodes are cut after ``time_limit_steps`` control steps (discount 1).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import mujoco as mj
+import numpy as np
+from dm_control import mujoco
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_control.utils import containers
+from dm_env import specs
+
+import assets
+from tasks.errors import TaskError
+from tasks.vision import OmniVision
+
+SUITE = containers.TaggedTasks()
+
+FIELD_HALF_SIZE = 10.0  # walls' inner faces, fixed by assets/scene.xml
+GOAL_GROUP = 4
+OBSTACLE_GROUP = 5
+ACTION_LIMIT = 0.5
+CONTACT_TOLERANCE = 1e-3  # metres of gap still counted as touching the obstacle
+
+
+@dataclasses.dataclass(frozen=True)
+class ReachAvoidConfig:
+    """Options of the reach-avoid task; each is a keyword of ``tasks.load("reach_avoid")``."""
+
+    goal_reward: float = 0.8
+    """Reward on the step the robot comes into the goal area (the episode ends)."""
+    obstacle_penalty: float = -0.1
+    """Reward on each step the robot touches the obstacle (a small negative number)."""
+    goal_position: tuple[float, float] = (0.0, 8.0)
+    """Centre of the goal disc, in the field frame."""
+    goal_radius: float = 1.0
+    """Radius of the goal disc."""
+    obstacle_radius: float = 1.5
+    """Radius of the obstacle cylinder."""
+    reach_distance: float | None = None
+    """Robot-centre-to-goal-centre distance that counts as reaching the goal; None means
+    goal_radius + robot radius, i.e. the robot's disc touches the goal disc."""
+    time_limit_steps: int = 1000
+    """Control steps before an episode is cut (discount 1 at the cut)."""
+    control_timestep: float = 0.1
+    """Seconds of simulated time per control step (10 physics steps of 0.01 s)."""
+    n_cells: int = 72
+    """Cells per visual sensor (360 / n_cells degrees each)."""
+    rays_per_cell: int = 3
+    """Rays cast across each cell; 3 keeps rays 1.67 degrees apart, so a goal of radius 1
+    seen from the far corner (about 4 degrees wide) is never missed."""
+    sensor_range: float = 30.0
+    """Distance at which a cell's closeness falls to 0 (longer than the field's diagonal)."""
+    spawn_clearance: float = 0.2
+    """Extra free distance between robot, goal, obstacle and walls when placing them."""
+    robot_xml: str | None = None
+    """Path to a robot MJCF keeping the robot contract (assets/two_wheeled.xml); None for the
+    default two-wheeled robot."""
+
+    @classmethod
+    def from_options(cls, **options) -> "ReachAvoidConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(options) - names)
+        if unknown:
+            raise TaskError(f"unknown reach_avoid option(s) {', '.join(unknown)}; "
+                            f"valid options: {', '.join(sorted(names))}")
+        config = cls(**options)
+        config.validate()
+        return config
+
+    def validate(self) -> None:
+        def number(name, positive=False, integer=False):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+                    integer and not isinstance(value, int)):
+                kind = "an integer" if integer else "a number"
+                raise TaskError(f"reach_avoid option {name} must be {kind}, got {value!r}")
+            if not math.isfinite(value) or (positive and value <= 0):
+                raise TaskError(f"reach_avoid option {name} must be "
+                                f"{'positive and ' if positive else ''}finite, got {value!r}")
+
+        for name in ("goal_reward", "obstacle_penalty"):
+            number(name)
+        for name in ("goal_radius", "obstacle_radius", "control_timestep", "sensor_range"):
+            number(name, positive=True)
+        for name in ("time_limit_steps", "n_cells", "rays_per_cell"):
+            number(name, positive=True, integer=True)
+        number("spawn_clearance")
+        if self.spawn_clearance < 0:
+            raise TaskError("reach_avoid option spawn_clearance must be >= 0")
+        if self.reach_distance is not None:
+            number("reach_distance", positive=True)
+        try:
+            gx, gy = (float(v) for v in self.goal_position)
+        except (TypeError, ValueError):
+            raise TaskError(f"reach_avoid option goal_position must be two numbers, "
+                            f"got {self.goal_position!r}") from None
+        limit = FIELD_HALF_SIZE - self.goal_radius
+        if not (abs(gx) <= limit and abs(gy) <= limit):
+            raise TaskError(f"goal_position {self.goal_position!r} puts the goal outside the "
+                            f"field (|x|, |y| <= {limit:g})")
+        if self.obstacle_radius >= FIELD_HALF_SIZE / 2:
+            raise TaskError(f"obstacle_radius {self.obstacle_radius!r} leaves no room in the field")
+
+
+def heading_of(root_qpos) -> float:
+    """Yaw of a free joint's x axis from its qpos (x, y, z, qw, qx, qy, qz)."""
+    _, _, _, w, x, y, z = root_qpos
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def site_position(root_qpos, local_pos, out: np.ndarray) -> np.ndarray:
+    """World position of a point given in the frame of a free joint's body."""
+    mj.mju_rotVecQuat(out, local_pos, root_qpos[3:7])
+    out += root_qpos[:3]
+    return out
+
+
+class Layout(NamedTuple):
+    """Where an episode starts: robot position and heading, obstacle position."""
+
+    robot_xy: tuple[float, float]
+    heading: float
+    obstacle_xy: tuple[float, float]
+
+
+class Physics(mujoco.Physics):
+    """Physics with named accessors for the reach-avoid arena and its robot.
+
+    The robot's pose is read from its free joint's qpos, which is current after every
+    step (xpos and friends lag one substep behind without dm_control's legacy stepping).
+    """
+
+    def _ids(self):
+        # Cached on first use: Physics objects are built by from_xml_* classmethods.
+        ids = getattr(self, "_cached_ids", None)
+        if ids is None:
+            m = self.model
+            ids = dict(robot=m.name2id("robot", "body"), chassis=m.name2id("chassis", "geom"),
+                       root=m.name2id("root", "joint"), goal=m.name2id("goal", "geom"),
+                       obstacle=m.name2id("obstacle", "geom"), sensor=m.name2id("sensor", "site"),
+                       goal_mocap=m.body_mocapid[m.name2id("goal", "body")],
+                       obstacle_mocap=m.body_mocapid[m.name2id("obstacle", "body")])
+            ids["qpos"] = m.jnt_qposadr[ids["root"]]
+            ids["dof"] = m.jnt_dofadr[ids["root"]]
+            self._cached_ids = ids
+        return ids
+
+    def _root(self) -> np.ndarray:
+        """The free joint's qpos: x, y, z, qw, qx, qy, qz."""
+        adr = self._ids()["qpos"]
+        return self.data.qpos[adr:adr + 7]
+
+    def robot_xy(self) -> np.ndarray:
+        return self._root()[:2].copy()
+
+    def robot_heading(self) -> float:
+        """Yaw of the robot's x axis, radians counter-clockwise from the field's x axis."""
+        return heading_of(self._root())
+
+    def robot_pose(self) -> np.ndarray:
+        """(x, y, heading) of the robot."""
+        root = self._root()
+        return np.array([root[0], root[1], self.robot_heading()])
+
+    def sensor_position(self, out: np.ndarray | None = None) -> np.ndarray:
+        """World position of the robot's sensor site, from the current qpos."""
+        out = np.empty(3) if out is None else out
+        return site_position(self._root(), self.model.site_pos[self._ids()["sensor"]], out)
+
+    def robot_radius(self) -> float:
+        return float(self.model.geom_size[self._ids()["chassis"], 0])
+
+    def goal_xy(self) -> np.ndarray:
+        return self.data.mocap_pos[self._ids()["goal_mocap"], :2].copy()
+
+    def goal_radius(self) -> float:
+        return float(self.model.geom_size[self._ids()["goal"], 0])
+
+    def obstacle_xy(self) -> np.ndarray:
+        return self.data.mocap_pos[self._ids()["obstacle_mocap"], :2].copy()
+
+    def obstacle_radius(self) -> float:
+        return float(self.model.geom_size[self._ids()["obstacle"], 0])
+
+    def _distance_to_mocap(self, mocap: int) -> float:
+        root = self._root()
+        target = self.data.mocap_pos[mocap]
+        return math.hypot(root[0] - target[0], root[1] - target[1])
+
+    def goal_distance(self) -> float:
+        """Distance between the robot's centre and the goal's centre."""
+        return self._distance_to_mocap(self._ids()["goal_mocap"])
+
+    def obstacle_contact(self) -> bool:
+        """Whether the robot touches the obstacle: their discs meet (within 1 mm).
+
+        Both are upright cylinders and the chassis is the robot's outermost geom (robot
+        contract), so this is MuJoCo's contact condition without scanning the contact list.
+        """
+        reach = self.robot_radius() + self.obstacle_radius() + CONTACT_TOLERANCE
+        return self._distance_to_mocap(self._ids()["obstacle_mocap"]) <= reach
+
+    def set_layout(self, layout: Layout, goal_xy=None) -> None:
+        """Place robot (at rest), obstacle and optionally goal. Call inside reset_context."""
+        ids = self._ids()
+        qpos, dof = ids["qpos"], ids["dof"]
+        x, y = layout.robot_xy
+        half = 0.5 * layout.heading
+        self.data.qpos[qpos:qpos + 2] = x, y
+        self.data.qpos[qpos + 3:qpos + 7] = math.cos(half), 0.0, 0.0, math.sin(half)
+        self.data.qvel[dof:dof + 6] = 0.0
+        ox, oy = layout.obstacle_xy
+        self.data.mocap_pos[ids["obstacle_mocap"], :2] = ox, oy
+        if goal_xy is not None:
+            self.data.mocap_pos[ids["goal_mocap"], :2] = goal_xy
+
+
+def load_physics(config: ReachAvoidConfig) -> Physics:
+    """The arena with the configured robot, goal and obstacle sizes applied."""
+    try:
+        if config.robot_xml is None:
+            physics = Physics.from_xml_path(str(assets.SCENE_XML))
+        else:
+            robot = Path(config.robot_xml)
+            if not robot.is_file():
+                raise TaskError(f"robot_xml {config.robot_xml!r} is not a file")
+            scene = assets.SCENE_XML.read_text().replace(
+                f'file="{assets.DEFAULT_ROBOT_XML.name}"', f'file="{robot.name}"')
+            physics = Physics.from_xml_string(scene, assets={robot.name: robot.read_bytes()})
+    except TaskError:
+        raise
+    except Exception as exc:  # MuJoCo's XML errors are ValueErrors with several lines
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise TaskError(f"cannot load the reach_avoid model: {first}") from None
+    _check_robot_contract(physics)
+    model = physics.model
+    goal = model.name2id("goal", "geom")
+    obstacle = model.name2id("obstacle", "geom")
+    model.geom_size[goal, 0] = config.goal_radius
+    model.geom_size[obstacle, 0] = config.obstacle_radius
+    for geom in (goal, obstacle):  # bounding radius, used by collision and ray culling
+        model.geom_rbound[geom] = math.hypot(*model.geom_size[geom, :2])
+    return physics
+
+
+def _check_robot_contract(physics: Physics) -> None:
+    model = physics.model
+    wanted = [("robot", "body"), ("root", "joint"), ("chassis", "geom"), ("sensor", "site"),
+              ("left", "actuator"), ("right", "actuator")]
+    missing = [f"{kind} '{name}'" for name, kind in wanted
+               if mj.mj_name2id(model.ptr, getattr(mj.mjtObj, f"mjOBJ_{kind.upper()}"), name) < 0]
+    if missing:
+        raise TaskError("robot model breaks the robot contract (assets/two_wheeled.xml): "
+                        f"missing {', '.join(missing)}")
+    if model.jnt_type[model.name2id("root", "joint")] != 0:  # mjJNT_FREE
+        raise TaskError("robot model breaks the robot contract: joint 'root' must be a free joint")
+    robot = model.name2id("robot", "body")
+    if model.site_bodyid[model.name2id("sensor", "site")] != robot:
+        raise TaskError("robot model breaks the robot contract: site 'sensor' must be on body 'robot'")
+    for geom in range(model.ngeom):
+        if model.geom_group[geom] in (GOAL_GROUP, OBSTACLE_GROUP) and _in_subtree(model, geom, robot):
+            raise TaskError(f"robot geom {model.id2name(geom, 'geom')!r} is in geom group "
+                            f"{model.geom_group[geom]}, which is reserved for goal/obstacle")
+
+
+def _in_subtree(model, geom: int, root_body: int) -> bool:
+    body = model.geom_bodyid[geom]
+    while body > 0:
+        if body == root_body:
+            return True
+        body = model.body_parentid[body]
+    return False
+
+
+class ReachAvoid(base.Task):
+    """Reach the goal, avoid the obstacle; the paper's reward and episode rules."""
+
+    def __init__(self, config: ReachAvoidConfig, random=None):
+        super().__init__(random=random)
+        self.config = config
+        self.fixed_layout: Layout | None = None
+        """Set to a Layout to start every following episode from it instead of at random."""
+        self.last_layout: Layout | None = None
+        self._vision: OmniVision | None = None
+        self._reached = False
+        self._contact = False
+
+    # Set-up that needs the model and data, done once per physics: the per-step code below
+    # then reads raw MuJoCo arrays, because it runs on every control step of every episode.
+    def _bind(self, physics: Physics) -> None:
+        model, data = physics.model, physics.data
+        ids = physics._ids()
+        self._vision = OmniVision(
+            model.ptr, body_exclude=ids["robot"],
+            geom_groups=(GOAL_GROUP, OBSTACLE_GROUP), n_cells=self.config.n_cells,
+            rays_per_cell=self.config.rays_per_cell, sensor_range=self.config.sensor_range)
+        self._actuators = [model.name2id("left", "actuator"), model.name2id("right", "actuator")]
+        low, high = model.actuator_ctrlrange[self._actuators].T
+        self._ctrl_mid = ((low + high) / 2).tolist()
+        self._ctrl_gain = ((high - low) / (2 * ACTION_LIMIT)).tolist()
+        robot_radius = physics.robot_radius()
+        self._reach = (self.config.reach_distance if self.config.reach_distance is not None
+                       else self.config.goal_radius + robot_radius)
+        self._contact_reach = robot_radius + physics.obstacle_radius() + CONTACT_TOLERANCE
+        self._root_qpos = data.ptr.qpos[ids["qpos"]:ids["qpos"] + 7]
+        self._goal_pos = data.ptr.mocap_pos[ids["goal_mocap"]]
+        self._obstacle_pos = data.ptr.mocap_pos[ids["obstacle_mocap"]]
+        self._sensor_offset = model.ptr.site_pos[ids["sensor"]]
+        self._sensor_origin = np.zeros(3)
+        self._bound = (model.ptr, data.ptr)
+
+    def _ensure_bound(self, physics):
+        if self._vision is None or self._bound != (physics.model.ptr, physics.data.ptr):
+            self._bind(physics)
+
+    def sample_layout(self, physics: Physics) -> Layout:
+        """A random start with no overlap of robot, goal and obstacle, from self.random."""
+        cfg, rng = self.config, self.random
+        r_robot, r_obs, gap = physics.robot_radius(), cfg.obstacle_radius, cfg.spawn_clearance
+        goal = np.asarray(cfg.goal_position, dtype=float)
+        robot_span = FIELD_HALF_SIZE - r_robot - gap
+        obstacle_span = FIELD_HALF_SIZE - r_obs
+        for _ in range(10_000):
+            robot = rng.uniform(-robot_span, robot_span, size=2)
+            heading = rng.uniform(-math.pi, math.pi)
+            obstacle = rng.uniform(-obstacle_span, obstacle_span, size=2)
+            if (np.hypot(*(robot - goal)) > self._reach + gap
+                    and np.hypot(*(obstacle - goal)) > r_obs + cfg.goal_radius + gap
+                    and np.hypot(*(robot - obstacle)) > r_obs + r_robot + gap):
+                return Layout((float(robot[0]), float(robot[1])), float(heading),
+                              (float(obstacle[0]), float(obstacle[1])))
+        raise TaskError("could not place robot, goal and obstacle without overlap")
+
+    def initialize_episode(self, physics: Physics) -> None:
+        self._ensure_bound(physics)
+        layout = self.fixed_layout if self.fixed_layout is not None else self.sample_layout(physics)
+        physics.set_layout(layout, goal_xy=self.config.goal_position)
+        self.last_layout = layout
+        self._reached = False
+        self._contact = False
+        super().initialize_episode(physics)
+
+    def action_spec(self, physics):
+        return specs.BoundedArray(shape=(2,), dtype=np.float64, minimum=[-ACTION_LIMIT] * 2,
+                                  maximum=[ACTION_LIMIT] * 2, name="wheel_commands")
+
+    def observation_spec(self, physics):
+        n = self.config.n_cells
+        return collections.OrderedDict(
+            goal=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="goal"),
+            obstacle=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="obstacle"))
+
+    def before_step(self, action, physics: Physics) -> None:
+        try:
+            values = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TaskError(f"action must be two numbers (left, right), got {action!r}") from None
+        if values.shape != (2,):
+            raise TaskError(f"action must have shape (2,) (left, right), got shape {values.shape}")
+        left, right = values.tolist()
+        if not (math.isfinite(left) and math.isfinite(right)):
+            raise TaskError(f"action must be finite, got [{left}, {right}]")
+        # Out-of-range commands are clipped to the actor's output range, as documented.
+        left = min(max(left, -ACTION_LIMIT), ACTION_LIMIT)
+        right = min(max(right, -ACTION_LIMIT), ACTION_LIMIT)
+        ctrl = physics.data.ctrl
+        ctrl[self._actuators[0]] = self._ctrl_mid[0] + self._ctrl_gain[0] * left
+        ctrl[self._actuators[1]] = self._ctrl_mid[1] + self._ctrl_gain[1] * right
+
+    def after_step(self, physics: Physics) -> None:
+        self._ensure_bound(physics)
+        x, y = self._root_qpos[0], self._root_qpos[1]
+        goal, obstacle = self._goal_pos, self._obstacle_pos
+        # Same conditions as Physics.goal_distance() / obstacle_contact(), inlined.
+        self._reached = math.hypot(x - goal[0], y - goal[1]) <= self._reach
+        self._contact = math.hypot(x - obstacle[0], y - obstacle[1]) <= self._contact_reach
+
+    @property
+    def reached_goal(self) -> bool:
+        return self._reached
+
+    @property
+    def touching_obstacle(self) -> bool:
+        return self._contact
+
+    def get_observation(self, physics: Physics):
+        root = self._root_qpos
+        origin = site_position(root, self._sensor_offset, self._sensor_origin)
+        cells = self._vision.read(self._bound[1], origin, heading_of(root))
+        return collections.OrderedDict(goal=cells[0], obstacle=cells[1])
+
+    def get_reward(self, physics: Physics) -> float:
+        if self._reached:
+            return self.config.goal_reward
+        return self.config.obstacle_penalty if self._contact else 0.0
+
+    def get_termination(self, physics: Physics):
+        return 0.0 if self._reached else None
+
+
+@SUITE.add("benchmarking")
+def reach_avoid(random=None, environment_kwargs=None, **options) -> control.Environment:
+    """The paper's task; ``options`` are fields of ReachAvoidConfig."""
+    config = ReachAvoidConfig.from_options(**options)
+    physics = load_physics(config)
+    task = ReachAvoid(config, random=random)
+    n_sub_steps = round(config.control_timestep / physics.timestep())
+    if n_sub_steps < 1 or abs(n_sub_steps * physics.timestep() - config.control_timestep) > 1e-9:
+        raise TaskError(f"control_timestep {config.control_timestep} must be a multiple of the "
+                        f"physics timestep {physics.timestep()}")
+    # dm_control cuts when step_count >= time_limit / control_dt; half a step below the limit
+    # keeps float rounding from adding or losing a step.
+    time_limit = (config.time_limit_steps - 0.5) * config.control_timestep
+    # legacy_step=False: plain mj_step substeps; the task reads the robot's pose from qpos,
+    # which is current, so it needs no extra mj_step1 per control step.
+    kwargs = dict(legacy_step=False, **(environment_kwargs or {}))
+    return control.Environment(physics, task, time_limit=time_limit, n_sub_steps=n_sub_steps,
+                               **kwargs)

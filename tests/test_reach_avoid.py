@@ -1,0 +1,328 @@
+"""The reach_avoid task: physics, masked ray sensors, spec conformance, bad input.
+
+Written in the manner of dm_control's suite_test: spec conformance and
+same-seed-same-trajectory, plus checks that would fail if physics or sensors were wrong.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from dm_env import StepType
+
+import assets
+import tasks
+from tasks.reach_avoid import FIELD_HALF_SIZE, Layout
+
+FAR_AWAY = (9.0, -9.0)  # an obstacle spot out of the way of the tests below
+
+
+def make_env(**options):
+    return tasks.load("reach_avoid", seed=0, **options)
+
+
+def start(env, robot_xy, heading, obstacle_xy=FAR_AWAY):
+    env.task.fixed_layout = Layout(tuple(robot_xy), heading, tuple(obstacle_xy))
+    return env.reset()
+
+
+def drive(env, action, n):
+    steps = []
+    for _ in range(n):
+        ts = env.step(np.asarray(action, dtype=float))
+        steps.append(ts)
+        if ts.last():
+            break
+    return steps
+
+
+# --- physics -------------------------------------------------------------------------
+
+def test_equal_commands_drive_straight():
+    env = make_env()
+    start(env, (-8.0, -3.0), 0.0, obstacle_xy=(5.0, 6.0))
+    drive(env, [0.5, 0.5], 40)
+    x, y, heading = env.physics.robot_pose()
+    assert x > -8.0 + 5.0, "did not cover 5 m"
+    assert abs(heading) < 0.02, f"heading drifted {heading:.4f} rad"
+    assert abs(y + 3.0) < 0.05, f"lateral drift {y + 3.0:.4f} m"
+
+
+def test_opposite_commands_turn_in_place():
+    env = make_env()
+    start(env, (0.0, 0.0), 0.0)
+    headings = []
+    for _ in range(20):
+        env.step(np.array([-0.5, 0.5]))
+        headings.append(env.physics.robot_heading())
+    turned = np.unwrap(headings)[-1] - headings[0]
+    assert turned > 6.0, f"turned only {turned:.2f} rad counter-clockwise in 20 steps"
+    assert np.hypot(*env.physics.robot_xy()) < 0.1, "moved while turning in place"
+    start(env, (0.0, 0.0), 0.0)
+    drive(env, [0.5, -0.5], 5)
+    assert env.physics.robot_heading() < -1.0, "right-turn command did not turn clockwise"
+
+
+def test_full_speed_covers_the_documented_distance():
+    # README: 1.5 m/s top speed, 0.15 m per control step; 20 m in about 135 steps.
+    env = make_env()
+    start(env, (-9.0, 0.0), 0.0, obstacle_xy=(5.0, 6.0))
+    drive(env, [0.5, 0.5], 10)  # accelerate
+    x0 = env.physics.robot_xy()[0]
+    drive(env, [0.5, 0.5], 40)
+    per_step = (env.physics.robot_xy()[0] - x0) / 40
+    assert per_step == pytest.approx(0.15, rel=0.05)
+    start(env, (-9.0, 0.0), 0.0, obstacle_xy=(5.0, 6.0))
+    drive(env, [-0.5, -0.5], 10)
+    assert env.physics.robot_xy()[0] < -9.2, "full backward command did not reverse"
+
+
+def test_robot_stays_in_field_without_warnings_over_random_commands():
+    env = make_env()
+    rng = np.random.default_rng(1)
+    limit = FIELD_HALF_SIZE - env.physics.robot_radius() + 0.02
+    for episode in range(5):
+        ts = env.reset()
+        # alternate smooth random commands and full-scale bang-bang commands
+        while not ts.last():
+            if episode % 2:
+                action = rng.choice([-0.5, 0.5], size=2)
+            else:
+                action = rng.uniform(-0.5, 0.5, size=2)
+            ts = env.step(action)
+            x, y = env.physics.robot_xy()
+            assert abs(x) <= limit and abs(y) <= limit, (x, y)
+            z = env.physics.data.qpos[2]
+            assert 0.05 < z < 0.15, f"robot left the floor: z = {z}"
+    assert all(w.number == 0 for w in env.physics.data.ptr.warning)
+
+
+def test_robot_cannot_pass_through_the_obstacle_and_is_penalised():
+    env = make_env()
+    start(env, (-4.0, 0.0), 0.0, obstacle_xy=(0.0, 0.0))
+    rewards = [ts.reward for ts in drive(env, [0.5, 0.5], 60)]
+    x, _ = env.physics.robot_xy()
+    gap = 1.5 + 0.5
+    assert x < -gap + 0.05, f"robot at x={x:.3f} went into the obstacle"
+    assert rewards[-1] == pytest.approx(-0.1)
+    assert rewards[0] == 0.0
+    assert env.task.touching_obstacle
+
+
+# --- sensors -------------------------------------------------------------------------
+
+def analytic_cells(origin, heading, centre, radius, n_cells=72, rays_per_cell=3, sensor_range=30.0):
+    """Cell values from ray-circle intersection with one circle, ignoring everything else."""
+    width = 2 * np.pi / n_cells
+    offsets = (np.arange(rays_per_cell) - (rays_per_cell - 1) / 2) * width / rays_per_cell
+    angles = heading + (np.arange(n_cells)[:, None] * width + offsets[None, :])
+    ux, uy = np.cos(angles), np.sin(angles)
+    cx, cy = centre[0] - origin[0], centre[1] - origin[1]
+    along = ux * cx + uy * cy
+    disc = along**2 - (cx * cx + cy * cy - radius * radius)
+    t = along - np.sqrt(np.maximum(disc, 0.0))
+    hit = (disc >= 0) & (t >= 0) & (t < sensor_range)
+    return np.where(hit, 1.0 - t / sensor_range, 0.0).mean(axis=1)
+
+
+def test_each_sensor_sees_only_its_object_through_walls_and_the_other_object():
+    env = make_env()
+    rng = np.random.default_rng(3)
+
+    def check(ts):
+        p = env.physics
+        origin, heading = p.sensor_position()[:2], p.robot_heading()
+        goal = analytic_cells(origin, heading, p.goal_xy(), p.goal_radius())
+        obstacle = analytic_cells(origin, heading, p.obstacle_xy(), p.obstacle_radius())
+        np.testing.assert_allclose(ts.observation["goal"], goal, atol=1e-6)
+        np.testing.assert_allclose(ts.observation["obstacle"], obstacle, atol=1e-6)
+        return ts
+
+    for _ in range(40):  # random layouts, at the start and after a few random steps
+        check(env.reset())
+        for _ in range(5):
+            check(env.step(rng.uniform(-0.5, 0.5, 2)))
+    # The obstacle between robot and goal must not hide the goal, and vice versa.
+    ts = check(start(env, (0.0, 2.0), math.pi / 2, obstacle_xy=(0.0, 5.0)))
+    assert ts.observation["goal"][0] == pytest.approx(1 - (8.0 - 2.0 - 1.0) / 30.0, abs=1e-3)
+    assert ts.observation["obstacle"][0] == pytest.approx(1 - (5.0 - 2.0 - 1.5) / 30.0, abs=1e-3)
+    # Against a wall, with the obstacle behind: nothing else lights any cell.
+    ts = start(env, (0.0, -9.4), 0.0, obstacle_xy=(-5.0, -8.0))
+    lit_goal = np.nonzero(ts.observation["goal"])[0]
+    assert set(lit_goal) <= {15, 16, 17, 18, 19, 20, 21}, lit_goal
+    check(ts)
+
+
+def test_object_at_known_bearing_lights_the_expected_cells():
+    env = make_env()
+    for heading_deg, expected_cell in [(0, 18), (30, 12), (90, 0), (180, 54), (-90, 36)]:
+        ts = start(env, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(6.0, 0.0))
+        goal = ts.observation["goal"]
+        assert int(np.argmax(goal)) == expected_cell, (heading_deg, np.nonzero(goal)[0])
+        # the goal (radius 1 at distance 8) spans +-7.2 degrees: 3 cells, symmetric
+        assert set(np.nonzero(goal)[0]) == {(expected_cell + k) % 72 for k in (-1, 0, 1)}
+        obstacle = ts.observation["obstacle"]
+        expected_obstacle = (-heading_deg // 5) % 72  # the obstacle is due east
+        assert int(np.argmax(obstacle)) == expected_obstacle
+
+
+@pytest.mark.parametrize("goal_position", [(0.0, 8.0), (8.9, 8.9)])
+def test_a_far_goal_is_detected_at_every_heading(goal_position):
+    env = make_env(goal_position=goal_position)
+    for heading in np.linspace(-np.pi, np.pi, 73):
+        ts = start(env, (-9.4, -9.4), heading, obstacle_xy=(5.0, -5.0))
+        assert ts.observation["goal"].sum() > 0, f"goal missed at heading {heading:.3f}"
+
+
+# --- episodes, spec conformance, determinism -------------------------------------------
+
+def test_spec_conformance():
+    env = make_env()
+    action_spec = env.action_spec()
+    assert action_spec.shape == (2,)
+    np.testing.assert_array_equal(action_spec.minimum, [-0.5, -0.5])
+    np.testing.assert_array_equal(action_spec.maximum, [0.5, 0.5])
+    obs_spec = env.observation_spec()
+    assert list(obs_spec) == ["goal", "obstacle"]
+    rng = np.random.default_rng(0)
+    ts = env.reset()
+    assert ts.step_type == StepType.FIRST and ts.reward is None and ts.discount is None
+    for _ in range(300):
+        for name, spec in obs_spec.items():
+            spec.validate(ts.observation[name])
+        ts = env.step(rng.uniform(action_spec.minimum, action_spec.maximum))
+        assert isinstance(ts.reward, float)
+        assert ts.discount in (0.0, 1.0)
+        if ts.last():
+            ts = env.reset()
+
+
+def test_reaching_the_goal_ends_the_episode_with_reward_and_discount_zero():
+    env = make_env()
+    start(env, (0.0, 4.0), math.pi / 2)
+    steps = drive(env, [0.5, 0.5], 100)
+    last = steps[-1]
+    assert last.last() and last.discount == 0.0 and last.reward == pytest.approx(0.8)
+    assert env.physics.goal_distance() <= 1.5
+    assert all(ts.reward == 0.0 for ts in steps[:-1])
+    assert 15 <= len(steps) <= 25  # 2.5 m at ~0.15 m a step, after accelerating
+
+
+def test_time_limit_cuts_with_discount_one():
+    env = make_env(time_limit_steps=120)
+    start(env, (0.0, -6.0), 0.0)
+    steps = drive(env, [0.0, 0.0], 500)
+    assert len(steps) == 120
+    assert steps[-1].step_type == StepType.LAST and steps[-1].discount == 1.0
+    assert tasks.load("reach_avoid")._step_limit == pytest.approx(999.5)
+
+
+def test_options_change_the_model_and_rewards():
+    env = make_env(obstacle_radius=2.5, goal_radius=0.5, goal_position=(3.0, -2.0),
+                   goal_reward=2.0, obstacle_penalty=-0.5)
+    env.reset()
+    assert env.physics.obstacle_radius() == 2.5 and env.physics.goal_radius() == 0.5
+    np.testing.assert_allclose(env.physics.goal_xy(), [3.0, -2.0])
+    start(env, (-3.0, -2.0), 0.0, obstacle_xy=(5.0, 7.0))
+    steps = drive(env, [0.5, 0.5], 100)
+    assert steps[-1].reward == 2.0 and steps[-1].discount == 0.0
+
+
+def test_same_seed_same_trajectory_and_different_seed_differs():
+    def rollout(seed):
+        env = tasks.load("reach_avoid", seed=seed)
+        rng = np.random.default_rng(42)
+        record = []
+        for _ in range(2):
+            ts = env.reset()
+            record.append(np.concatenate([ts.observation["goal"], ts.observation["obstacle"]]))
+            for _ in range(150):
+                ts = env.step(rng.uniform(-0.5, 0.5, 2))
+                record.append(np.concatenate([ts.observation["goal"], ts.observation["obstacle"],
+                                              [ts.reward], env.physics.robot_pose()]))
+                if ts.last():
+                    break
+        return record
+
+    a, b, c = rollout(7), rollout(7), rollout(8)
+    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_random_layouts_never_overlap():
+    env = make_env()
+    for _ in range(200):
+        env.reset()
+        p = env.physics
+        robot, goal, obstacle = p.robot_xy(), p.goal_xy(), p.obstacle_xy()
+        assert np.hypot(*(robot - goal)) > 1.5
+        assert np.hypot(*(obstacle - goal)) > 2.5
+        assert np.hypot(*(robot - obstacle)) > 2.0
+        assert np.all(np.abs(robot) < 10 - 0.5) and np.all(np.abs(obstacle) <= 10 - 1.5)
+
+
+# --- bad input ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("action, message", [
+    (np.zeros(3), "shape"), (np.zeros((2, 2)), "shape"), (0.3, "shape"),
+    (np.array([np.nan, 0.0]), "finite"), (np.array([0.0, np.inf]), "finite"),
+    (["left", "right"], "two numbers"),
+])
+def test_bad_actions_raise_a_clear_error(action, message):
+    env = make_env()
+    env.reset()
+    with pytest.raises(tasks.TaskError, match=message):
+        env.step(action)
+
+
+def test_out_of_range_actions_are_clipped():
+    env = make_env()
+    env.reset()
+    env.step(np.array([5.0, -7.0]))
+    clipped = env.physics.data.ctrl.copy()
+    env.reset()
+    env.step(np.array([0.5, -0.5]))
+    np.testing.assert_array_equal(clipped, env.physics.data.ctrl)
+    np.testing.assert_allclose(clipped, [15.0, -15.0])
+
+
+def test_unknown_task_and_options_are_named():
+    with pytest.raises(tasks.TaskError, match="available: reach_avoid"):
+        tasks.load("reach_avoiid")
+    with pytest.raises(tasks.TaskError, match="valid options:.*obstacle_radius"):
+        tasks.load("reach_avoid", obstacle_size=2)
+    with pytest.raises(tasks.TaskError, match="goal_reward must be a number"):
+        tasks.load("reach_avoid", goal_reward="big")
+    with pytest.raises(tasks.TaskError, match="outside the field"):
+        tasks.load("reach_avoid", goal_position=(0, 12))
+
+
+# --- assets and robot variants -------------------------------------------------------------
+
+def test_assets_ship_with_the_package():
+    assert assets.SCENE_XML.is_file() and assets.DEFAULT_ROBOT_XML.is_file()
+
+
+def test_a_robot_variant_drops_in(tmp_path):
+    text = assets.DEFAULT_ROBOT_XML.read_text()
+    faster = text.replace('ctrlrange="-15 15"', 'ctrlrange="-20 20"')
+    variant = tmp_path / "fast_robot.xml"
+    variant.write_text(faster)
+    env = make_env(robot_xml=str(variant))
+    start(env, (-9.0, 0.0), 0.0, obstacle_xy=(5.0, 6.0))
+    drive(env, [0.5, 0.5], 30)
+    assert env.physics.robot_xy()[0] > -9.0 + 30 * 0.16  # faster than the default robot
+
+
+def test_broken_robot_files_give_one_clear_error(tmp_path):
+    with pytest.raises(tasks.TaskError, match="is not a file"):
+        make_env(robot_xml=str(tmp_path / "missing.xml"))
+    broken = tmp_path / "broken.xml"
+    broken.write_text("<mujoco><worldbody><body name='robot'>")
+    with pytest.raises(tasks.TaskError, match="cannot load") as info:
+        make_env(robot_xml=str(broken))
+    assert "\n" not in str(info.value)
+    no_actuator = tmp_path / "no_left.xml"
+    no_actuator.write_text(assets.DEFAULT_ROBOT_XML.read_text().replace('name="left"', 'name="l"'))
+    with pytest.raises(tasks.TaskError, match="missing actuator 'left'"):
+        make_env(robot_xml=str(no_actuator))
