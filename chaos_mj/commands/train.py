@@ -1,0 +1,99 @@
+"""``chaos-mj train``: train a learner on a task and write a run directory."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from chaos_mj.errors import UserError
+
+NAME = "train"
+HELP = "train a learner on a task; writes config, metrics, checkpoints and the learning curve"
+
+
+def add_arguments(parser):
+    parser.add_argument("--task", default="reach_avoid", help="task name (default reach_avoid)")
+    parser.add_argument("--agent", default="chaotic", help="learner: chaotic (default) or noise")
+    parser.add_argument("--preset", default="default",
+                        help="named config of the learner (chaotic: default, paper)")
+    parser.add_argument("--set", dest="agent_options", action="append", default=[],
+                        metavar="FIELD=VALUE", help="override a learner config field (repeatable)")
+    parser.add_argument("--task-option", dest="task_options", action="append", default=[],
+                        metavar="NAME=VALUE", help="task option, e.g. obstacle_radius=2 (repeatable)")
+    parser.add_argument("--config", type=Path, metavar="FILE",
+                        help="JSON file with run fields (task, agent, preset, agent_options, ...)")
+    parser.add_argument("--episodes", type=int, help="episodes to train (default 5000)")
+    parser.add_argument("--max-env-steps", type=int, help="stop after this many env steps")
+    parser.add_argument("--seed", type=int, help="run seed (default 0)")
+    parser.add_argument("--checkpoint-every", type=int, help="episodes between checkpoints (250)")
+    parser.add_argument("--run-dir", type=Path, help="run directory (default runs/<run name>)")
+    parser.add_argument("--runs-root", type=Path, default=Path("runs"),
+                        help="where run directories go when --run-dir is not given")
+    parser.add_argument("--resume", type=Path, metavar="RUN_DIR",
+                        help="continue RUN_DIR from its last checkpoint")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the results in the run directory (only once the new run ends)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def parse_assignments(items: list[str], what: str) -> dict:
+    """["a=1", "b=true", "c=[0, 8]"] -> {"a": 1, "b": True, "c": [0, 8]} (JSON values, else str)."""
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise UserError(f"{what} must look like NAME=VALUE, got {item!r}")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        out[name.strip()] = value
+    return out
+
+
+def _from_file(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"config file {path} does not exist") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise UserError(f"config file {path} is not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise UserError(f"config file {path} must hold a JSON object of run fields")
+    return data.get("run", data)  # a run's own config.json works too
+
+
+def run(args) -> int:
+    from chaos_mj.train import RunConfig, default_run_dir, train
+
+    if args.resume is not None:
+        if args.run_dir or args.config or args.agent_options or args.task_options:
+            raise UserError("--resume takes the run's saved config; only --episodes may change")
+        result = train(None, args.resume, resume=True, progress=not args.quiet,
+                       episodes=args.episodes)
+    else:
+        fields = _from_file(args.config) if args.config else {}
+        cli = {"task": args.task, "agent": args.agent, "preset": args.preset}
+        for name, default in cli.items():  # flags win over the file only when given
+            if name not in fields or default != {"task": "reach_avoid", "agent": "chaotic",
+                                                 "preset": "default"}[name]:
+                fields[name] = default
+        fields.setdefault("agent_options", {}).update(
+            parse_assignments(args.agent_options, "--set"))
+        fields.setdefault("task_options", {}).update(
+            parse_assignments(args.task_options, "--task-option"))
+        for name in ("episodes", "seed", "checkpoint_every", "max_env_steps"):
+            if getattr(args, name) is not None:
+                fields[name] = getattr(args, name)
+        fields.pop("run_name", None)
+        config = RunConfig.from_dict(fields)
+        run_dir = args.run_dir or default_run_dir(config, args.runs_root)
+        result = train(config, run_dir, overwrite=args.overwrite, progress=not args.quiet)
+    metrics = result.metrics
+    recent = metrics[-100:]
+    if recent:
+        success = sum(r["reached"] for r in recent) / len(recent)
+        steps = sum(r["steps"] for r in recent) / len(recent)
+        print(f"{result.run_dir}: {len(metrics)} episodes, last {len(recent)}: success "
+              f"{success:.2f}, mean steps {steps:.1f}; {result.wall_time:.1f} s")
+    return 130 if result.stopped == "interrupted" else 0

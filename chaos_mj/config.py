@@ -1,0 +1,204 @@
+"""Every number the learner uses: sizes, weight scales, learning rates, gamma, lambda.
+
+`AgentConfig` is a frozen dataclass; each field carries its documentation as a string literal
+right under it (``field_docs()`` reads them back, e.g. for ``--help`` or the README).
+The dataclass defaults are the ``"default"`` preset. Build configs with `preset`, or from a
+file's mapping with `AgentConfig.from_dict`; both validate, and bad input raises `UserError`.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import inspect
+import math
+import numbers
+import textwrap
+from typing import Any
+
+from chaos_mj.errors import UserError
+
+
+@dataclasses.dataclass(frozen=True)
+class AgentConfig:
+    """Hyper-parameters of the chaotic actor (ChNN) and its layered critic."""
+
+    # --- actor: chaotic neural network, n_inputs -> n_hidden (recurrent) -> n_outputs ---
+    n_hidden: int = 100
+    """Hidden (recurrent, chaotic) neurons of the actor. Paper: 100."""
+
+    tau: float = 2.0
+    """Time constant of the actor's hidden units, >= 1:
+    u_t = (1 - 1/tau) u_{t-1} + (1/tau) (W_in s_t + b_in + W_fb x_{t-1}).
+    tau = 1 is the paper's form (no leak). Default 2: best of the feasibility study."""
+
+    feedback_weight_scale: float = 3.0
+    """a: recurrent weights W_fb ~ U[-a, a], drawn once, never trained. Chaos sets in near
+    a = 1.1 in the paper form. Default 3 (leaky form); paper form 1.5."""
+
+    input_weight_scale: float = 2.0
+    """Initial actor input weights W_in ~ U[-w, w] (trained). Default 2 (leaky units need
+    larger inputs, else the recurrent drive swamps the sensors); paper form 0.5."""
+
+    output_weight_scale: float = 1.0
+    """Initial actor output weights W_out ~ U[-w, w] (trained). 1 in both presets."""
+
+    actor_eta: float = 0.01
+    """Actor learning rate: W += actor_eta * TD_t * C_t. Default 0.01; paper form 0.003."""
+
+    # --- critic: layered net, n_inputs -> n_critic_hidden -> 1 linear value ---
+    n_critic_hidden: int = 10
+    """Hidden neurons of the critic. Paper: 10."""
+
+    critic_input_weight_scale: float = 0.5
+    """Initial critic input->hidden weights ~ U[-w, w]. [choice] 0.5."""
+
+    critic_output_weight_scale: float = 0.5
+    """Initial critic hidden->value weights ~ U[-w, w]. [choice] 0.5."""
+
+    critic_eta: float = 0.3
+    """Critic learning rate: w += critic_eta * TD_t * e_t (back-propagation on the TD error)."""
+
+    critic_lambda: float = 0.9
+    """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
+    0 is plain one-step back-propagation toward r + gamma V(s'). Default 0.9; paper form 0."""
+
+    critic_value_offset: float = 0.0
+    """Constant added to the critic's linear output: V(s) = w_out . h + b_out + offset."""
+
+    # --- reinforcement learning ---
+    gamma: float = 0.97
+    """Discount factor in TD_t = r_{t+1} + gamma * discount * V(s_{t+1}) - V(s_t), in [0, 1]."""
+
+    reset_hidden_each_episode: bool = False
+    """If true, the actor's hidden state (and previous outputs) are zeroed at every episode
+    start. By default the chaotic state carries over between episodes; traces and the
+    critic's eligibility are reset at every episode start either way."""
+
+    # ------------------------------------------------------------------
+    def validate(self) -> "AgentConfig":
+        """Raise `UserError` naming the first bad field; return self so calls can chain."""
+        for f in dataclasses.fields(self):
+            _check_type(f.name, getattr(self, f.name), _FIELD_TYPES[f.name])
+        for name in ("n_hidden", "n_critic_hidden"):
+            if getattr(self, name) < 1:
+                raise UserError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        for name, kind in _FIELD_TYPES.items():
+            value = getattr(self, name)
+            if kind is float and not math.isfinite(value):
+                raise UserError(f"{name} must be a finite number, got {value}")
+        if self.tau < 1.0:
+            raise UserError(f"tau must be >= 1 (1 = no leak), got {self.tau}")
+        for name in (
+            "feedback_weight_scale",
+            "input_weight_scale",
+            "output_weight_scale",
+            "critic_input_weight_scale",
+            "critic_output_weight_scale",
+            "actor_eta",
+            "critic_eta",
+        ):
+            if getattr(self, name) < 0.0:
+                raise UserError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("gamma", "critic_lambda"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise UserError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain {field: value} mapping (JSON/TOML friendly)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "AgentConfig":
+        """Build and validate a config from a mapping; missing fields keep their defaults.
+
+        Refuses unknown fields (the message lists the valid ones) and ill-typed values:
+        an int is fine for a float field; a str is not; a bool is not an int or a float.
+        """
+        if not isinstance(d, dict):
+            raise UserError(f"agent config must be a mapping of fields, got {type(d).__name__}")
+        unknown = sorted(set(d) - set(_FIELD_TYPES))
+        if unknown:
+            raise UserError(
+                f"unknown agent config field(s): {', '.join(map(str, unknown))}; "
+                f"valid fields: {', '.join(_FIELD_TYPES)}"
+            )
+        values = {name: _check_type(name, v, _FIELD_TYPES[name]) for name, v in d.items()}
+        return cls(**values).validate()
+
+    def replace(self, **overrides: Any) -> "AgentConfig":
+        """A copy with some fields changed (same checks as `from_dict`)."""
+        return AgentConfig.from_dict({**self.to_dict(), **overrides})
+
+
+# Field name -> python type, read from the annotations (they are strings under
+# `from __future__ import annotations`).
+_TYPE_NAMES = {"int": int, "float": float, "bool": bool}
+_FIELD_TYPES: dict[str, type] = {
+    f.name: _TYPE_NAMES[f.type if isinstance(f.type, str) else f.type.__name__]
+    for f in dataclasses.fields(AgentConfig)
+}
+
+
+def _check_type(name: str, value: Any, kind: type) -> Any:
+    """Return `value` coerced to `kind`, or raise UserError. bool is never a number here."""
+    is_bool = isinstance(value, bool) or type(value).__name__ == "bool_"
+    if kind is bool:
+        if is_bool:
+            return bool(value)
+    elif kind is int:
+        if isinstance(value, numbers.Integral) and not is_bool:
+            return int(value)
+    elif kind is float:
+        if isinstance(value, numbers.Real) and not is_bool:
+            return float(value)
+    raise UserError(
+        f"agent config field {name} must be {kind.__name__}, "
+        f"got {type(value).__name__} {value!r}"
+    )
+
+
+def field_docs() -> dict[str, str]:
+    """{field: docstring} read from the string literals under each field of AgentConfig."""
+    try:
+        source = inspect.getsource(AgentConfig)
+    except (OSError, TypeError):  # no source shipped (e.g. a frozen app)
+        return {}
+    tree = ast.parse(textwrap.dedent(source))
+    body = tree.body[0].body
+    docs = {}
+    for stmt, nxt in zip(body, body[1:]):
+        if (
+            isinstance(stmt, ast.AnnAssign)
+            and isinstance(nxt, ast.Expr)
+            and isinstance(nxt.value, ast.Constant)
+            and isinstance(nxt.value.value, str)
+        ):
+            docs[stmt.target.id] = " ".join(nxt.value.value.split())
+    return docs
+
+
+PRESETS: dict[str, AgentConfig] = {
+    # Feasibility study's best (METHOD.md sec. 4): leaky tau 2, inputs U[-2,2], a = 3,
+    # actor eta 0.01, critic TD(0.9). These are the dataclass defaults.
+    "default": AgentConfig(),
+    # The paper's form exactly as written: no leak, a = 1.5, one-step backprop critic.
+    "paper": AgentConfig(
+        tau=1.0,
+        feedback_weight_scale=1.5,
+        input_weight_scale=0.5,
+        output_weight_scale=1.0,
+        actor_eta=0.003,
+        critic_eta=0.3,
+        critic_lambda=0.0,
+        gamma=0.97,
+    ),
+}
+
+
+def preset(name: str, **overrides: Any) -> AgentConfig:
+    """The named preset with `overrides` applied, validated."""
+    if name not in PRESETS:
+        raise UserError(f"unknown agent preset {name!r}; known presets: {', '.join(PRESETS)}")
+    return PRESETS[name].replace(**overrides)

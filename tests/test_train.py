@@ -1,0 +1,165 @@
+"""Training runs: artefacts, determinism, resume, and bad input through the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from chaos_mj import checkpoint
+from chaos_mj.cli import main
+from chaos_mj.errors import UserError
+from chaos_mj.train import RunConfig, load_agent, make_agent, read_metrics, train
+
+SHORT = {"time_limit_steps": 120}
+
+
+def config(**changes):
+    fields = dict(task_options=dict(SHORT), seed=3, episodes=8, checkpoint_every=4)
+    fields.update(changes)
+    return RunConfig(**fields)
+
+
+def test_short_run_writes_every_artefact_and_changes_the_weights(tmp_path):
+    run_dir = tmp_path / "run"
+    result = train(config(), run_dir, progress=False)
+    assert result.stopped == "done" and len(result.metrics) == 8
+    for name in ("config.json", "metrics.csv", "timing.json", "learning_curve.png"):
+        assert (run_dir / name).is_file(), name
+    assert (run_dir / "learning_curve.png").stat().st_size > 10_000
+    assert checkpoint.episodes_saved(run_dir / "checkpoints") == [0, 4, 8]
+    saved = json.loads((run_dir / "config.json").read_text())
+    assert saved["run"]["seed"] == 3 and saved["agent_config"]["n_hidden"] == 100
+    rows = read_metrics(run_dir)
+    assert [r["episode"] for r in rows] == list(range(1, 9))
+    assert all(1 <= r["steps"] <= 120 for r in rows)
+    assert rows[-1]["env_steps"] == sum(r["steps"] for r in rows)
+    assert all(r["mean_abs_td"] > 0 and 0 < r["mean_output_change"] < 1 for r in rows)
+
+    before = checkpoint.load(run_dir / "checkpoints" / "ep000000.npz").agent_state
+    after = checkpoint.load(run_dir / "checkpoints" / "ep000008.npz").agent_state
+    for name in ("W_in", "W_out", "b_in", "critic_W_in", "critic_w_out"):
+        assert not np.array_equal(before[name], after[name]), f"{name} did not change"
+    np.testing.assert_array_equal(before["W_fb"], after["W_fb"])  # feedback is never trained
+    assert np.array_equal(before["W_in"], make_agent(config()).state_dict()["W_in"])
+
+
+def test_same_seed_gives_byte_identical_metrics(tmp_path):
+    train(config(), tmp_path / "a", progress=False)
+    train(config(), tmp_path / "b", progress=False)
+    train(config(seed=4), tmp_path / "c", progress=False)
+    a = (tmp_path / "a" / "metrics.csv").read_bytes()
+    assert a == (tmp_path / "b" / "metrics.csv").read_bytes()
+    assert a != (tmp_path / "c" / "metrics.csv").read_bytes()
+
+
+def test_resumed_run_matches_an_uninterrupted_one(tmp_path):
+    train(config(episodes=8), tmp_path / "whole", progress=False)
+    train(config(episodes=4), tmp_path / "parts", progress=False)
+    result = train(None, tmp_path / "parts", resume=True, progress=False, episodes=8)
+    assert len(result.metrics) == 8
+    whole = (tmp_path / "whole" / "metrics.csv").read_bytes()
+    assert whole == (tmp_path / "parts" / "metrics.csv").read_bytes()
+    # A crash after a checkpoint leaves extra rows; resuming drops and redoes them.
+    train(config(episodes=8), tmp_path / "crashed", progress=False)
+    (tmp_path / "crashed" / "checkpoints" / "ep000008.npz").unlink()
+    train(None, tmp_path / "crashed", resume=True, progress=False)
+    assert whole == (tmp_path / "crashed" / "metrics.csv").read_bytes()
+
+
+def test_load_agent_restores_the_trained_weights(tmp_path):
+    train(config(), tmp_path / "run", progress=False)
+    loaded = load_agent(tmp_path / "run")
+    assert loaded.episode == 8 and loaded.task_options == SHORT
+    final = checkpoint.load(tmp_path / "run" / "checkpoints" / "ep000008.npz").agent_state
+    np.testing.assert_array_equal(loaded.agent.state_dict()["W_out"], final["W_out"])
+    first = load_agent(tmp_path / "run" / "checkpoints" / "ep000000.npz")
+    assert first.episode == 0
+
+
+def test_divergence_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path):
+    def poison(episode, agent, env, run_dir):
+        if episode == 5:
+            agent.W_out[0, 0] = np.nan
+
+    run_dir = tmp_path / "run"
+    with pytest.raises(UserError, match="diverged in episode 6.*ep000004.npz is kept"):
+        train(config(), run_dir, progress=False, hooks=(poison,))
+    assert checkpoint.episodes_saved(run_dir / "checkpoints") == [0, 4]
+    assert np.isfinite(checkpoint.load(run_dir / "checkpoints" / "ep000004.npz")
+                       .agent_state["W_out"]).all()
+
+
+# --- the CLI: one clear line and exit code 2 for bad input, results never lost ------------
+
+def cli(capsys, *argv):
+    code = main(list(argv))
+    err = capsys.readouterr().err.strip()
+    return code, err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--set", "bogus=1"], "unknown agent config field(s): bogus"),
+    (["--set", "actor_eta=fast"], "actor_eta must be float"),
+    (["--set", "gamma=1.5"], "gamma must lie in [0, 1]"),
+    (["--episodes", "0"], "episodes must be a positive integer"),
+    (["--episodes", "-5"], "episodes must be a positive integer"),
+    (["--preset", "nope"], "unknown preset 'nope'"),
+    (["--agent", "nope"], "unknown agent 'nope'"),
+    (["--task-option", "obstacle_size=2"], "unknown reach_avoid option"),
+    (["--task", "nope"], "unknown task 'nope'"),
+    (["--set", "novalue"], "NAME=VALUE"),
+])
+def test_bad_train_input_is_one_clear_line(tmp_path, capsys, argv, message):
+    code, err = cli(capsys, "train", "--quiet", "--run-dir", str(tmp_path / "r"), *argv)
+    assert code == 2
+    assert err.startswith("chaos-mj: error:") and message in err and "\n" not in err
+    assert not (tmp_path / "r" / "metrics.csv").exists()
+
+
+def test_existing_results_are_refused_kept_or_replaced_only_on_success(tmp_path, capsys):
+    run_dir = tmp_path / "r"
+    args = ["train", "--quiet", "--run-dir", str(run_dir), "--episodes", "3",
+            "--task-option", "time_limit_steps=60"]
+    assert cli(capsys, *args)[0] == 0
+    before = (run_dir / "metrics.csv").read_bytes()
+    code, err = cli(capsys, *args, "--seed", "9")
+    assert code == 2 and "already holds results" in err and "--resume" in err
+    assert (run_dir / "metrics.csv").read_bytes() == before
+    # --overwrite with bad input fails before touching anything
+    code, err = cli(capsys, *args, "--overwrite", "--set", "tau=0.5")
+    assert code == 2 and (run_dir / "metrics.csv").read_bytes() == before
+    assert cli(capsys, *args, "--overwrite", "--seed", "9")[0] == 0
+    assert (run_dir / "metrics.csv").read_bytes() != before
+    assert json.loads((run_dir / "config.json").read_text())["run"]["seed"] == 9
+    assert not (tmp_path / "r.partial").exists()
+
+
+def test_resume_errors_are_one_clear_line(tmp_path, capsys):
+    code, err = cli(capsys, "train", "--resume", str(tmp_path / "none"))
+    assert code == 2 and "holds no run" in err
+    run_dir = tmp_path / "r"
+    assert cli(capsys, "train", "--quiet", "--run-dir", str(run_dir), "--episodes", "2",
+               "--task-option", "time_limit_steps=50")[0] == 0
+    latest = run_dir / "checkpoints" / "ep000002.npz"
+    latest.write_bytes(b"not a checkpoint")
+    code, err = cli(capsys, "train", "--quiet", "--resume", str(run_dir))
+    assert code == 2 and "corrupt" in err and "\n" not in err
+    for ckpt in (run_dir / "checkpoints").glob("*.npz"):
+        ckpt.unlink()
+    code, err = cli(capsys, "train", "--quiet", "--resume", str(run_dir))
+    assert code == 2 and "no checkpoint" in err
+
+
+def test_config_file_and_flags(tmp_path, capsys):
+    path = tmp_path / "run.json"
+    path.write_text(json.dumps({"preset": "paper", "episodes": 2, "task_options": SHORT,
+                                "agent_options": {"actor_eta": 0.001}}))
+    assert cli(capsys, "train", "--quiet", "--config", str(path), "--runs-root",
+               str(tmp_path / "runs"))[0] == 0
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    assert run_dir.name.startswith("reach_avoid-chaotic-paper-") and run_dir.name.endswith("-seed0")
+    saved = json.loads((run_dir / "config.json").read_text())
+    assert saved["agent_config"]["actor_eta"] == 0.001 and saved["agent_config"]["tau"] == 1.0
+    path.write_text("{not json")
+    code, err = cli(capsys, "train", "--config", str(path))
+    assert code == 2 and "not valid JSON" in err
