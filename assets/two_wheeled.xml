@@ -35,9 +35,9 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
         <!-- Frictionless ball supports: they only hold the chassis up. -->
         <geom type="sphere" size="0.048" friction="0 0 0" condim="1" priority="1" mass="0.05" group="3"/>
       </default>
-      <!-- Wheel speed in rad/s: 15 rad/s x 0.1 m wheel radius = 1.5 m/s top speed. -->
+      <!-- Wheel speed in rad/s: 20 rad/s x 0.1 m wheel radius = 2 m/s top speed. -->
       <general dyntype="none" gaintype="fixed" biastype="affine" gainprm="1.0" biasprm="0 0 -1.0"
-               ctrlrange="-15 15" forcelimited="true" forcerange="-1.5 1.5"/>
+               ctrlrange="-20 20" forcelimited="true" forcerange="-1.5 1.5"/>
     </default>
   </default>
 
@@ -56,11 +56,11 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
       <geom name="front_caster" class="caster" pos="0.35 0 -0.05"/>
       <geom name="rear_caster" class="caster" pos="-0.35 0 -0.05"/>
       <site name="sensor" pos="0 0 0.3" size="0.03" rgba="1 1 1 1" group="2"/>
-      <body name="left_wheel" pos="0 0.3 0">
+      <body name="left_wheel" pos="0 0.45 0">
         <joint name="left_wheel" class="wheel"/>
         <geom name="left_wheel" class="wheel"/>
       </body>
-      <body name="right_wheel" pos="0 -0.3 0">
+      <body name="right_wheel" pos="0 -0.45 0">
         <joint name="right_wheel" class="wheel"/>
         <geom name="right_wheel" class="wheel"/>
       </body>
@@ -68,9 +68,9 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
   </worldbody>
 
   <actuator>
-    <velocity name="left" joint="left_wheel" class="two_wheeled" kv="1.0" ctrlrange="-15 15"
+    <velocity name="left" joint="left_wheel" class="two_wheeled" kv="1.0" ctrlrange="-20 20"
               forcelimited="true" forcerange="-1.5 1.5"/>
-    <velocity name="right" joint="right_wheel" class="two_wheeled" kv="1.0" ctrlrange="-15 15"
+    <velocity name="right" joint="right_wheel" class="two_wheeled" kv="1.0" ctrlrange="-20 20"
               forcelimited="true" forcerange="-1.5 1.5"/>
   </actuator>
 

@@ -64,14 +64,14 @@ def test_opposite_commands_turn_in_place():
 
 
 def test_full_speed_covers_the_documented_distance():
-    # README: 1.5 m/s top speed, 0.15 m per control step; 20 m in about 135 steps.
+    # README: 2 m/s top speed, 0.2 m per control step; 20 m in about 100 steps.
     env = make_env()
     start(env, (-9.0, 0.0), 0.0, obstacle_xy=(5.0, 6.0))
     drive(env, [0.5, 0.5], 10)  # accelerate
     x0 = env.physics.robot_xy()[0]
     drive(env, [0.5, 0.5], 40)
     per_step = (env.physics.robot_xy()[0] - x0) / 40
-    assert per_step == pytest.approx(0.15, rel=0.05)
+    assert per_step == pytest.approx(0.2, rel=0.03)
     start(env, (-9.0, 0.0), 0.0, obstacle_xy=(5.0, 6.0))
     drive(env, [-0.5, -0.5], 10)
     assert env.physics.robot_xy()[0] < -9.2, "full backward command did not reverse"
@@ -205,7 +205,7 @@ def test_reaching_the_goal_ends_the_episode_with_reward_and_discount_zero():
     assert last.last() and last.discount == 0.0 and last.reward == pytest.approx(0.8)
     assert env.physics.goal_distance() <= 1.5
     assert all(ts.reward == 0.0 for ts in steps[:-1])
-    assert 15 <= len(steps) <= 25  # 2.5 m at ~0.15 m a step, after accelerating
+    assert 11 <= len(steps) <= 20  # 2.5 m at ~0.2 m a step, after accelerating
 
 
 def test_time_limit_cuts_with_discount_one():
@@ -283,7 +283,7 @@ def test_out_of_range_actions_are_clipped():
     env.reset()
     env.step(np.array([0.5, -0.5]))
     np.testing.assert_array_equal(clipped, env.physics.data.ctrl)
-    np.testing.assert_allclose(clipped, [15.0, -15.0])
+    np.testing.assert_allclose(clipped, [20.0, -20.0])
 
 
 def test_unknown_task_and_options_are_named():
@@ -305,13 +305,13 @@ def test_assets_ship_with_the_package():
 
 def test_a_robot_variant_drops_in(tmp_path):
     text = assets.DEFAULT_ROBOT_XML.read_text()
-    faster = text.replace('ctrlrange="-15 15"', 'ctrlrange="-20 20"')
+    faster = text.replace('ctrlrange="-20 20"', 'ctrlrange="-25 25"')
     variant = tmp_path / "fast_robot.xml"
     variant.write_text(faster)
     env = make_env(robot_xml=str(variant))
     start(env, (-9.0, 0.0), 0.0, obstacle_xy=(5.0, 6.0))
     drive(env, [0.5, 0.5], 30)
-    assert env.physics.robot_xy()[0] > -9.0 + 30 * 0.16  # faster than the default robot
+    assert env.physics.robot_xy()[0] > -9.0 + 30 * 0.21  # faster than the default robot
 
 
 def test_broken_robot_files_give_one_clear_error(tmp_path):
