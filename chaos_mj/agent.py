@@ -147,6 +147,7 @@ class ChaoticActorCritic:
             *self._kernel_arrays(),
             *self._act_params(),
             self.config.actor_eta,
+            self.config.actor_bias_eta_scale,
             self.config.critic_eta,
             self.config.gamma,
             self.value,

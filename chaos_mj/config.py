@@ -46,6 +46,11 @@ class AgentConfig:
     actor_eta: float = 0.01
     """Actor learning rate: W += actor_eta * TD_t * C_t. Default 0.01; paper form 0.003."""
 
+    actor_bias_eta_scale: float = 1.0
+    """Multiplies actor_eta for the actor's biases (trained as connections from a constant
+    input 1, with their own traces). 1 trains them like every other connection; 0 freezes
+    them at 0. [choice]: the paper names only the input->hidden and hidden->output weights."""
+
     # --- critic: layered net, n_inputs -> n_critic_hidden -> 1 linear value ---
     n_critic_hidden: int = 10
     """Hidden neurons of the critic. Paper: 10."""
@@ -96,6 +101,7 @@ class AgentConfig:
             "critic_input_weight_scale",
             "critic_output_weight_scale",
             "actor_eta",
+            "actor_bias_eta_scale",
             "critic_eta",
         ):
             if getattr(self, name) < 0.0:

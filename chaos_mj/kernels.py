@@ -166,13 +166,15 @@ def actor_act(W_in, b_in, W_fb, W_out, b_out, C_in, c_b_in, C_out, c_b_out, u, x
 
 
 @njit(cache=True)
-def actor_learn(W_in, b_in, W_out, b_out, C_in, c_b_in, C_out, c_b_out, rate):
-    """Actor update on every trained connection, biases included:  W += rate * C,
-    rate = eta_actor * TD_t. The feedback weights W_fb are never trained."""
+def actor_learn(W_in, b_in, W_out, b_out, C_in, c_b_in, C_out, c_b_out, rate, bias_rate):
+    """Actor update on every trained connection:  W += rate * C,  b += bias_rate * c_b,
+    rate = eta_actor * TD_t, bias_rate = rate * actor_bias_eta_scale (0 freezes the biases).
+    The feedback weights W_fb are never trained."""
     add_scaled_matrix(W_in, C_in, rate)
-    add_scaled_vector(b_in, c_b_in, rate)
     add_scaled_matrix(W_out, C_out, rate)
-    add_scaled_vector(b_out, c_b_out, rate)
+    if bias_rate != 0.0:
+        add_scaled_vector(b_in, c_b_in, bias_rate)
+        add_scaled_vector(b_out, c_b_out, bias_rate)
 
 
 # ----------------------------------------------------------------------------- critic
@@ -247,14 +249,15 @@ def act_and_evaluate(
 def observe_step(
     W_in, b_in, W_fb, W_out, b_out, C_in, c_b_in, C_out, c_b_out, u, x, o,
     Wc_in, bc_in, wc_out, bc_out, e_W_in, e_b_in, e_w_out, e_b_out,
-    leak, decay, offset, actor_eta, critic_eta, gamma,
+    leak, decay, offset, actor_eta, actor_bias_eta_scale, critic_eta, gamma,
     value, reward, s_next, discount, last, learn,
 ):  # fmt: skip
     """One learner step after the environment answered: TD, learn, then act on s_{t+1}.
 
         1) TD_t = r_{t+1} + gamma * discount * V(s_{t+1}) - V(s_t)   (current critic weights;
            `value` is the cached V(s_t))
-        2) if learn:  W += eta_actor TD_t C_t  (actor),   w += eta_critic TD_t e_t  (critic)
+        2) if learn:  W += eta_actor TD_t C_t  (actor; biases at eta_actor * bias scale),
+                      w += eta_critic TD_t e_t  (critic)
         3) if not last:  act on s_{t+1} (new hidden state, outputs, traces) and compute
            V(s_{t+1}) and its gradient with the updated critic, for the next TD.
 
@@ -265,7 +268,8 @@ def observe_step(
     value_next = critic_value(Wc_in, bc_in, wc_out, bc_out, offset, s_next, h)
     td = reward + gamma * discount * value_next - value
     if learn:
-        actor_learn(W_in, b_in, W_out, b_out, C_in, c_b_in, C_out, c_b_out, actor_eta * td)
+        actor_learn(W_in, b_in, W_out, b_out, C_in, c_b_in, C_out, c_b_out, actor_eta * td,
+                    actor_eta * actor_bias_eta_scale * td)
         critic_learn(
             Wc_in, bc_in, wc_out, bc_out, e_W_in, e_b_in, e_w_out, e_b_out, critic_eta * td
         )

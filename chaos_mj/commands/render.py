@@ -1,0 +1,187 @@
+"""``chaos-mj render``: episode videos of a trained (or untrained) agent, rendered headless.
+
+    chaos-mj render runs/RUN                      # latest checkpoint, 3 random layouts
+    chaos-mj render runs/RUN --compare-initial    # before vs after learning, same layouts
+    chaos-mj render --untrained --seed 3 --camera top --gif
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from chaos_mj.errors import UserError
+
+NAME = "render"
+HELP = "render episodes of a trained or untrained agent to an mp4 (headless, offscreen EGL)"
+
+DEFAULT_EPISODES = 3
+
+
+def add_arguments(parser):
+    parser.add_argument("source", nargs="?", type=Path, metavar="RUN_DIR_OR_CHECKPOINT",
+                        help="run directory (its latest checkpoint) or a checkpoint file")
+    who = parser.add_argument_group("which agent")
+    who.add_argument("--untrained", action="store_true",
+                     help="render the untrained agent of a run seed instead of a saved one")
+    who.add_argument("--seed", default="0",
+                     help="with --untrained: the run seed whose initial weights to use (0)")
+    who.add_argument("--agent", default="chaotic", help="with --untrained: learner (chaotic)")
+    who.add_argument("--preset", default="default", help="with --untrained: preset (default)")
+    who.add_argument("--compare-initial", action="store_true",
+                     help="also render the run's untrained agent (same seed and config) on the "
+                          "same layouts, one row above the trained one: before vs after learning")
+    where = parser.add_argument_group("episodes")
+    where.add_argument("--episodes", default=None,
+                       help=f"random layouts to render (default {DEFAULT_EPISODES})")
+    where.add_argument("--layout-seed", default="0", help="seed of the random layouts (0)")
+    where.add_argument("--layout", nargs=5, action="append", default=[],
+                       metavar=("X", "Y", "HEADING_DEG", "OX", "OY"),
+                       help="a chosen start: robot at (X, Y) facing HEADING_DEG degrees, "
+                            "obstacle at (OX, OY); repeatable, replaces the random layouts")
+    where.add_argument("--max-steps", default=None,
+                       help="cut each episode after this many control steps (task's limit)")
+    look = parser.add_argument_group("video")
+    look.add_argument("-o", "--output", type=Path,
+                      help="video file (.mp4, .mkv or .mov; default videos/<run>-ep<N>.mp4)")
+    look.add_argument("--gif", action="store_true", help="also write a GIF next to the video")
+    look.add_argument("--camera", default="top,follow",
+                      help="camera(s), comma-separated, side by side: top, follow (top,follow)")
+    look.add_argument("--size", default="320x240", help="size of each camera panel, WxH (320x240)")
+    look.add_argument("--fps", default="30", help="frames per second of the video (30)")
+    look.add_argument("--every", default="2",
+                      help="render every k-th control step (2; a control step is 0.1 s)")
+    look.add_argument("--hold", default="1", help="seconds to show each episode's end (1)")
+    look.add_argument("--no-trail", action="store_true", help="do not draw the path")
+    look.add_argument("--no-overlay", action="store_true", help="no text overlay")
+    look.add_argument("--shadows", action="store_true", help="shadows (slower on a CPU)")
+    look.add_argument("--antialias", action="store_true", help="4x multisampling (slower on a CPU)")
+
+
+# ---------------------------------------------------------------------------- parsing
+
+def _integer(text, flag: str, minimum: int | None = None) -> int:
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        raise UserError(f"{flag} must be an integer, got {text!r}") from None
+    if minimum is not None and value < minimum:
+        raise UserError(f"{flag} must be >= {minimum}, got {value}")
+    return value
+
+
+def _number(text, flag: str) -> float:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise UserError(f"{flag} must be a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise UserError(f"{flag} must be finite, got {text!r}")
+    return value
+
+
+def _size(text: str) -> tuple[int, int]:
+    width, sep, height = text.lower().partition("x")
+    if not sep:
+        raise UserError(f"--size must look like WIDTHxHEIGHT (e.g. 320x240), got {text!r}")
+    return _integer(width, "--size width"), _integer(height, "--size height")
+
+
+def _cameras(text: str) -> tuple[str, ...]:
+    cameras = tuple(name.strip() for name in text.split(",") if name.strip())
+    if not cameras:
+        raise UserError(f"--camera needs at least one camera name, got {text!r}")
+    return cameras
+
+
+def video_options(args):
+    from chaos_mj.render import VideoOptions
+
+    width, height = _size(args.size)
+    max_steps = None if args.max_steps is None else _integer(args.max_steps, "--max-steps", 1)
+    fps = _number(args.fps, "--fps")
+    if not 0 < fps <= 240:
+        raise UserError(f"--fps must be in (0, 240], got {args.fps}")
+    return VideoOptions(
+        width=width, height=height, fps=fps, cameras=_cameras(args.camera),
+        every=_integer(args.every, "--every", 1), max_steps=max_steps,
+        hold_seconds=_number(args.hold, "--hold"), trail=not args.no_trail,
+        overlay=not args.no_overlay, shadows=args.shadows, antialias=args.antialias).validate()
+
+
+# ---------------------------------------------------------------------------- agents
+
+def subjects(args) -> tuple[list, str]:
+    """The rows of the video and a name for its default file."""
+    from chaos_mj.render import Subject
+    from chaos_mj.train import RunConfig, load_agent, make_agent
+
+    if args.untrained:
+        if args.source is not None:
+            raise UserError("give either a run directory / checkpoint or --untrained, not both")
+        if args.compare_initial:
+            raise UserError("--compare-initial compares a trained run with its start; "
+                            "it needs a run directory, not --untrained")
+        seed = _integer(args.seed, "--seed", 0)
+        config = RunConfig(agent=args.agent, preset=args.preset, seed=seed).validate()
+        label = f"untrained ({config.agent} {config.preset}, seed {seed})"
+        return ([Subject(label, make_agent(config), config.task, dict(config.task_options))],
+                f"untrained-{config.agent}-{config.preset}-seed{seed}")
+    if args.source is None:
+        raise UserError("give a run directory or checkpoint to render, or --untrained")
+    if not args.source.exists():
+        raise UserError(f"no run directory or checkpoint at {args.source}")
+    loaded = load_agent(args.source)
+    episodes = f"{loaded.episode} episode{'' if loaded.episode == 1 else 's'}"
+    trained = Subject(f"after learning ({episodes})", loaded.agent,
+                      loaded.task_name, dict(loaded.task_options))
+    run_dir = args.source if args.source.is_dir() else args.source.parent.parent
+    name = f"{run_dir.resolve().name}-ep{loaded.episode}"
+    if not args.compare_initial:
+        return [trained], name
+    sizes = (getattr(loaded.agent, "n_inputs", 144), getattr(loaded.agent, "n_outputs", 2))
+    initial = Subject("before learning (0 episodes)", make_agent(loaded.run_config, *sizes),
+                      loaded.task_name, dict(loaded.task_options))
+    return [initial, trained], f"{name}-vs-initial"
+
+
+def layouts(args, subject) -> list:
+    from chaos_mj.render import layout_from_numbers, random_layouts
+
+    if args.layout:
+        if args.episodes is not None:
+            raise UserError("--layout gives the episodes; drop --episodes")
+        return [layout_from_numbers(*(_number(v, "--layout") for v in numbers))
+                for numbers in args.layout]
+    episodes = (DEFAULT_EPISODES if args.episodes is None
+                else _integer(args.episodes, "--episodes", 1))
+    return random_layouts(subject.task_name, subject.task_options, episodes,
+                          seed=_integer(args.layout_seed, "--layout-seed", 0))
+
+
+# ---------------------------------------------------------------------------- run
+
+def run(args) -> int:
+    from chaos_mj import render  # imports mujoco: after chaos_mj set MUJOCO_GL
+
+    options = video_options(args)
+    rows, name = subjects(args)
+    output = args.output if args.output is not None else Path("videos") / f"{name}.mp4"
+    gif = output.with_suffix(".gif") if args.gif else None
+    starts = layouts(args, rows[0])
+
+    def print_episode(results):
+        for r in results:
+            outcome = "goal reached" if r.reached else "goal not reached"
+            print(f"episode {r.episode}/{len(starts)}  {r.label}: {outcome} after {r.steps} "
+                  f"steps, return {r.ret:+.2f}, obstacle touched {r.contact_steps} steps",
+                  flush=True)
+
+    report = render.render_episodes(rows, starts, output, options, gif=gif,
+                                    on_episode=print_episode)
+    print(f"wrote {report.path}: {report.frames} frames of {report.width}x{report.height} at "
+          f"{options.fps:g} fps ({report.frames / options.fps:.1f} s of video) in "
+          f"{report.seconds:.1f} s")
+    if report.gif is not None:
+        print(f"wrote {report.gif}")
+    return 0
