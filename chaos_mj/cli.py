@@ -46,6 +46,18 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"chaos-mj: error: {exc}", file=sys.stderr)
         return 2
+    except ImportError as exc:
+        # dm_control opens its OpenGL backend on import: no EGL here means no task at all.
+        if not any(word in str(exc) for word in ("EGL", "OpenGL", "OSMesa", "GLFW")):
+            raise
+        try:
+            from chaos_mj.render import backend_error
+
+            message = str(backend_error(exc))
+        except UserError as same_failure:  # chaos_mj.render reports it on import
+            message = str(same_failure)
+        print(f"chaos-mj: error: {message}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("chaos-mj: interrupted", file=sys.stderr)
         return 130

@@ -1,0 +1,481 @@
+"""Analysis of a learner on fixed reach-avoid layouts: the Lyapunov exponent of the whole
+system (paper Fig. 6d) and trajectories before/after learning (Fig. 6b, 6c).
+
+Fixed layouts (documented in docs/reproduction.md)
+--------------------------------------------------
+The sensors see neither the walls nor any absolute position, so what the network sees is
+set by the layout *relative to the robot*. In the robot's frame (robot at the origin facing
+up, +y; +x to its right):
+
+* goal: at one of 8 bearings theta_k = k * 45 deg (counter-clockwise from straight ahead),
+  at distance R = r_robot + 2 r_obstacle + r_goal + 2 * clearance (7 m with the default sizes,
+  clearance 1.25 m): far enough for the obstacle to fit between robot and goal;
+* obstacle: one of 8 positions "between or near": a distance r_robot + r_obstacle + clearance
+  (3.25 m) along the robot->goal line, offset sideways (to the right when facing the goal) by
+  (j - 3.5) / 2 collision radii, j = 0..7, i.e. +-0.25, +-0.75, +-1.25, +-1.75 times
+  (r_obstacle + r_robot). The inner four block the straight path, the outer four do not.
+
+8 x 8 = 64 cases for the Lyapunov exponent; the trajectory plots use the 8 goal bearings with
+obstacle j = 4 (just right of the straight path, so reaching the goal means going round it).
+To place a case in the field, the whole relative layout is turned about the goal (which stays
+where the task puts it): by 0 deg if that leaves robot and obstacle `wall_margin` (3 m) of room
+to the walls (then the robot faces up in the field too, as in the paper's figure), else by the
+smallest multiple of 5 deg that does, else by the turn with the most room. A rigid turn
+changes no observation, only where the walls are (which the robot can bump into but not see).
+
+Warm-up: the measurement starts from the learner's current state (weights and hidden state),
+on a copy. In each case the copy first acts `warmup_steps` (default 10) steps into the layout
+with learn=False, so that the hidden state is the one the network has while it drives in
+this layout rather than a state left over from the end of its last training episode. The
+robot moves at most 1.5 m in 10 steps, so it can neither reach the goal nor lose sight of
+the layout.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from chaos_mj.errors import UserError
+from chaos_mj.lyapunov import one_step_exponent
+from chaos_mj.rollout import observation_vector, run_episode
+
+N_GOAL_BEARINGS = 8
+N_OBSTACLE_PLACES = 8
+TRAJECTORY_OBSTACLE = 4
+"""Obstacle place of the trajectory plots: a quarter collision radius right of the path."""
+FIELD_HALF_SIZE = 10.0
+LYAPUNOV_CSV = "lyapunov.csv"
+LYAPUNOV_COLUMNS = ("episode", "le_closed_loop", "le_network", "le_benettin",
+                    "le_closed_loop_sd", "cases")
+# Everything mj_step reads (positions, velocities, controls, warm-start, mocap): restoring it
+# makes a step bit-for-bit repeatable.
+_FULL_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
+# ---------------------------------------------------------------------------- fixed layouts
+
+class Case(NamedTuple):
+    """One fixed layout: robot-frame positions (robot at 0 facing +y) and its field Layout."""
+
+    bearing: int
+    """Index k of the goal bearing, theta_k = k * 45 deg counter-clockwise from ahead."""
+    obstacle: int
+    """Index j of the obstacle place."""
+    goal_rel: tuple[float, float]
+    obstacle_rel: tuple[float, float]
+    layout: object
+    """tasks.reach_avoid.Layout placing it in the field."""
+    turn: float
+    """Angle (rad) the relative layout was turned by to fit the field."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Sizes:
+    robot: float
+    obstacle: float
+    goal: float
+    goal_xy: tuple[float, float]
+
+    @classmethod
+    def of(cls, env) -> "Sizes":
+        physics = env.physics
+        gx, gy = env.task.config.goal_position
+        return cls(physics.robot_radius(), physics.obstacle_radius(), physics.goal_radius(),
+                   (float(gx), float(gy)))
+
+    @property
+    def collision(self) -> float:
+        """Centre distance at which robot and obstacle touch."""
+        return self.robot + self.obstacle
+
+
+def relative_positions(sizes: Sizes, bearing: int, obstacle: int, clearance: float = 1.25):
+    """Goal and obstacle centres in the robot's frame for case (bearing k, obstacle place j)."""
+    distance = sizes.robot + 2 * sizes.obstacle + sizes.goal + 2 * clearance
+    along = sizes.robot + sizes.obstacle + clearance
+    side = (obstacle - (N_OBSTACLE_PLACES - 1) / 2) / 2 * sizes.collision
+    theta = 2 * math.pi * bearing / N_GOAL_BEARINGS
+    ahead = np.array([-math.sin(theta), math.cos(theta)])  # unit vector robot -> goal
+    right = np.array([ahead[1], -ahead[0]])
+    goal = distance * ahead
+    obstacle_xy = along * ahead + side * right
+    return (float(goal[0]), float(goal[1])), (float(obstacle_xy[0]), float(obstacle_xy[1]))
+
+
+def _rotate(xy, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    x, y = xy
+    return np.array([c * x - s * y, s * x + c * y])
+
+
+def _wall_room(xy, radius: float) -> float:
+    return FIELD_HALF_SIZE - radius - max(abs(xy[0]), abs(xy[1]))
+
+
+def place_in_field(sizes: Sizes, goal_rel, obstacle_rel, wall_margin: float = 3.0):
+    """(Layout, turn): the relative layout turned about the goal to fit inside the walls."""
+    from tasks.reach_avoid import Layout
+
+    goal = np.array(sizes.goal_xy)
+    best = None
+    for step in sorted(range(-36, 36), key=lambda s: (abs(s), -s)):  # 0, +5, -5, +10, ...
+        turn = math.radians(5 * step)
+        robot = goal + _rotate(-np.asarray(goal_rel), turn)
+        obstacle = robot + _rotate(obstacle_rel, turn)
+        room = min(_wall_room(robot, sizes.robot), _wall_room(obstacle, sizes.obstacle))
+        if best is None or room > best[0]:
+            best = (room, turn, robot, obstacle)
+        if room >= wall_margin:
+            break
+    room, turn, robot, obstacle = best
+    if room <= 0:
+        raise UserError("the analysis layouts do not fit in the field with these task sizes "
+                        f"(obstacle radius {sizes.obstacle}, goal at {sizes.goal_xy})")
+    heading = math.atan2(math.sin(math.pi / 2 + turn), math.cos(math.pi / 2 + turn))
+    layout = Layout((float(robot[0]), float(robot[1])), heading,
+                    (float(obstacle[0]), float(obstacle[1])))
+    return layout, turn
+
+
+def fixed_cases(env, obstacles=range(N_OBSTACLE_PLACES), clearance: float = 1.25,
+                wall_margin: float = 3.0) -> list[Case]:
+    """The fixed layouts of the env's task: every goal bearing x the given obstacle places
+    (default all 8: the 64 Lyapunov cases), bearing-major order."""
+    sizes = Sizes.of(env)
+    cases = []
+    for k in range(N_GOAL_BEARINGS):
+        for j in obstacles:
+            goal_rel, obstacle_rel = relative_positions(sizes, k, j, clearance)
+            layout, turn = place_in_field(sizes, goal_rel, obstacle_rel, wall_margin)
+            cases.append(Case(k, j, goal_rel, obstacle_rel, layout, turn))
+    return cases
+
+
+def trajectory_cases(env) -> list[Case]:
+    """The 8 layouts of the trajectory plots (Fig. 6b, 6c): one per goal bearing."""
+    return fixed_cases(env, obstacles=(TRAJECTORY_OBSTACLE,))
+
+
+# ---------------------------------------------------------------------------- one system step
+
+def action_of(agent, u: np.ndarray) -> np.ndarray:
+    """The action the actor emits from internal state u: o = f(W_out f(u) + b_out).
+
+    Uses the learner's own `action_from_state(u)` when it has one; otherwise the output
+    layer of chaos_mj.kernels (f(u) = 1/(1+exp(-u)) - 0.5), read from the learner's arrays.
+    """
+    own = getattr(agent, "action_from_state", None)
+    if own is not None:
+        return np.asarray(own(u), dtype=np.float64)
+    x = 1.0 / (1.0 + np.exp(-u)) - 0.5
+    return 1.0 / (1.0 + np.exp(-(agent.W_out @ x + agent.b_out))) - 0.5
+
+
+class Stepper:
+    """Control steps of a task from saved physics states, outside the Environment's episode
+    bookkeeping (step count, time limit, reset), so one state can be stepped several times."""
+
+    def __init__(self, env):
+        self.env, self.task, self.physics = env, env.task, env.physics
+        self.n_sub_steps = round(env.control_timestep() / self.physics.timestep())
+
+    def save(self) -> np.ndarray:
+        return self.physics.get_state(_FULL_STATE)
+
+    def restore(self, state: np.ndarray) -> None:
+        self.physics.set_state(state, _FULL_STATE)
+
+    def step(self, action) -> np.ndarray:
+        """Apply action for one control step (as Environment.step does); the new observation."""
+        self.task.before_step(action, self.physics)
+        self.physics.step(self.n_sub_steps)
+        self.task.after_step(self.physics)
+        return observation_vector(self.task.get_observation(self.physics))
+
+
+def closed_loop_map(agent, stepper: Stepper, physics_state: np.ndarray):
+    """u_t -> u_{t+1} of the whole system from the saved physics state p_t (a pure map of u):
+
+        o_t = g(u_t) = f(W_out f(u_t) + b_out)          the action of the state
+        p_{t+1} = P(p_t, o_t),  s_{t+1} = S(p_{t+1})     the robot moves, the sensors look
+        u_{t+1} = F(s_{t+1}, u_t)                        agent.dynamics_step
+
+    The physics is restored to p_t on every call, so a perturbed u changes the action, hence
+    where the robot goes and what it sees next, hence u_{t+1}: the environment's share of the
+    expansion is included.
+    """
+    def step(u):
+        stepper.restore(physics_state)
+        obs = stepper.step(action_of(agent, u))
+        return agent.dynamics_step(obs, u)[0]
+
+    return step
+
+
+# ---------------------------------------------------------------------------- Lyapunov
+
+@dataclasses.dataclass(frozen=True)
+class LyapunovSettings:
+    """How the exponent is measured (defaults used by `chaos-mj reproduce`)."""
+
+    d_before: float = 1e-4
+    """Size of the perturbation added to u (u is O(1-10); ln(d_after/d_before) is flat
+    in d_before from 1e-6 to 1e-3 here, see docs/reproduction.md)."""
+    warmup_steps: int = 10
+    """Steps the copy acts (learn=False) in each layout before it is perturbed."""
+    benettin_steps: int = 50
+    """Steps of the renormalised closed-loop estimate, in each of the 8 Benettin cases."""
+    benettin_align_steps: int = 10
+    """First renormalised steps left out of the Benettin mean (the separation is still
+    turning toward the most expanding direction)."""
+    direction_seed: int = 0
+    """Seed of the perturbation directions: the same 64 directions at every measurement."""
+
+    def validate(self, time_limit_steps: int | None = None) -> "LyapunovSettings":
+        if not self.d_before > 0:
+            raise UserError(f"d_before must be positive, got {self.d_before}")
+        for name in ("warmup_steps", "benettin_steps", "benettin_align_steps"):
+            if getattr(self, name) < 0:
+                raise UserError(f"{name} must be >= 0, got {getattr(self, name)}")
+        # Only the warm-up runs inside an episode; the measured steps bypass the time limit.
+        if time_limit_steps is not None and self.warmup_steps >= time_limit_steps:
+            raise UserError(f"the Lyapunov warm-up of {self.warmup_steps} steps needs episodes "
+                            f"longer than the task's time limit of {time_limit_steps} steps")
+        return self
+
+
+@dataclasses.dataclass
+class LyapunovResult:
+    closed_loop: float
+    """Paper's measure over the whole system: mean over cases of ln(d_after/d_before)."""
+    network: float
+    """Same, with the unperturbed next observation for both (the actor's share alone)."""
+    benettin: float
+    """Renormalised multi-step closed-loop estimate (largest exponent along trajectories)."""
+    closed_loop_sd: float
+    cases: int
+
+    def row(self, episode: int) -> dict:
+        return {"episode": episode, "le_closed_loop": self.closed_loop, "le_network": self.network,
+                "le_benettin": self.benettin, "le_closed_loop_sd": self.closed_loop_sd,
+                "cases": self.cases}
+
+
+def _warm_up(probe, start_state: dict, env, case: Case, steps: int):
+    """Put the probe (a copy of the learner) in `start_state` and let it act `steps` steps
+    into the case's layout with learn=False. Returns u_t (the state whose action comes next),
+    or None if the episode ended during the warm-up."""
+    probe.load_state_dict(start_state)
+    env.task.fixed_layout = case.layout
+    ts = env.reset()
+    action = probe.begin_episode(observation_vector(ts.observation))
+    for _ in range(steps):
+        ts = env.step(action)
+        action = probe.observe(ts.reward, observation_vector(ts.observation), ts.discount,
+                               ts.last(), learn=False)
+        if action is None:
+            return None
+    return probe.hidden_state()
+
+
+def measure_lyapunov(agent, env, settings: LyapunovSettings = LyapunovSettings(),
+                     cases: list[Case] | None = None) -> LyapunovResult:
+    """Lyapunov exponents of actor + environment on the fixed layouts (paper Fig. 6d).
+
+    For each case c (64 by default), after the warm-up, with u_c the actor's internal state,
+    p_c the physics state and delta_c a fixed random direction scaled to |delta| = d_before:
+
+        closed loop  lambda_c = ln(|M_c(u_c + delta_c) - M_c(u_c)| / d_before),
+                     M_c = closed_loop_map (the perturbed state acts, the robot moves, the
+                     next observation feeds the network)
+        network      the same with the unperturbed next observation s_{t+1} for both
+
+    and each is averaged over the cases. Benettin: on the 8 cases (k, j = k), follow the
+    reference system and a twin whose u is d_before away; after every step log
+    ln(d_t / d_before), pull the twin's u back to distance d_before along the separation and
+    its physics back onto the reference's (only u is perturbed, as in the paper); the mean
+    log over the steps after `benettin_align_steps` estimates the largest exponent.
+
+    `agent` is not changed (a copy acts the warm-ups). `env` is driven through the layouts,
+    so it must be an environment of its own, never the training env.
+    """
+    cases = fixed_cases(env) if cases is None else cases
+    probe = agent.copy()
+    start_state = agent.state_dict()
+    stepper = Stepper(env)
+    n_hidden = agent.hidden_state().size
+    directions = np.random.default_rng(settings.direction_seed).standard_normal(
+        (len(cases), n_hidden))
+    closed, network, benettin_logs = [], [], []
+    for case, direction in zip(cases, directions):
+        u = _warm_up(probe, start_state, env, case, settings.warmup_steps)
+        if u is None:
+            continue
+        state = stepper.save()
+        # The maps below are pure in u and use only the (unchanged) learner's weights.
+        closed.append(one_step_exponent(closed_loop_map(agent, stepper, state), u[None],
+                                        direction, settings.d_before))
+        stepper.restore(state)
+        next_obs = stepper.step(action_of(agent, u))
+        network.append(one_step_exponent(lambda v: agent.dynamics_step(next_obs, v)[0], u[None],
+                                         direction, settings.d_before))
+        if case.obstacle == case.bearing % N_OBSTACLE_PLACES:
+            benettin_logs += _benettin_logs(agent, stepper, u, state, direction, settings)
+    if not closed:
+        raise RuntimeError("every Lyapunov case ended during its warm-up")
+    logs = np.array(closed)
+    benettin = float(np.mean(benettin_logs)) if benettin_logs else math.nan
+    return LyapunovResult(float(logs.mean()), float(np.mean(network)), benettin,
+                          float(logs.std()), len(closed))
+
+
+def _benettin_logs(agent, stepper: Stepper, u, state, direction, settings) -> list[float]:
+    """ln(d_t / d0) of every renormalised step after the alignment steps (see above)."""
+    d0 = settings.d_before
+    v = direction / np.linalg.norm(direction)
+    logs = []
+    for t in range(settings.benettin_steps):
+        step = closed_loop_map(agent, stepper, state)
+        twin = step(u + d0 * v)
+        reference = step(u)  # leaves the physics on the reference's next state
+        separation = twin - reference
+        d = float(np.linalg.norm(separation))
+        if t >= settings.benettin_align_steps:
+            logs.append(math.log(d / d0) if d > 0 else -math.inf)
+        if d == 0 or stepper.task.reached_goal:
+            break
+        v = separation / d
+        u, state = reference, stepper.save()
+    return logs
+
+
+class LyapunovMonitor:
+    """Training hook: measure the exponents at episode 0, every `every` episodes and at the
+    last one, on a copy of the learner and an env of its own, into RUN_DIR/lyapunov.csv.
+
+    It never touches the training env or the learner, so a run's metrics are byte-identical
+    with and without it. A resumed run drops rows past the episode it resumes from.
+    """
+
+    def __init__(self, run_config, every: int = 50, settings: LyapunovSettings = LyapunovSettings()):
+        if every < 1:
+            raise UserError(f"the Lyapunov interval must be a positive number of episodes, got {every}")
+        self.run_config = run_config
+        self.every = every
+        self.settings = settings
+        self._env = None
+        self._cases = None
+        self._written = False
+
+    def due(self, episode: int) -> bool:
+        return episode % self.every == 0 or episode == self.run_config.episodes
+
+    def __call__(self, episode: int, agent, env, run_dir) -> None:
+        if not self.due(episode):
+            return
+        if self._env is None:
+            from chaos_mj.train import make_env
+
+            self._env = make_env(self.run_config)
+            self.settings.validate(self._env.task.config.time_limit_steps)
+            self._cases = fixed_cases(self._env)
+        result = measure_lyapunov(agent, self._env, self.settings, self._cases)
+        path = Path(run_dir) / LYAPUNOV_CSV
+        if not self._written:  # first measurement of this process: keep only earlier rows
+            keep = [r for r in read_lyapunov(path) if r["episode"] < episode] if path.exists() else []
+            _write_rows(path, keep, mode="w")
+            self._written = True
+        _write_rows(path, [result.row(episode)], mode="a")
+
+
+def _write_rows(path: Path, rows: list[dict], mode: str) -> None:
+    with open(path, mode, newline="") as f:
+        if mode == "w":
+            f.write(",".join(LYAPUNOV_COLUMNS) + "\n")
+        for row in rows:
+            f.write(",".join(repr(row[c]) if isinstance(row[c], float) else str(row[c])
+                             for c in LYAPUNOV_COLUMNS) + "\n")
+
+
+def read_lyapunov(path) -> list[dict]:
+    """Rows of a lyapunov.csv (a file, or a run directory holding one)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / LYAPUNOV_CSV
+    if not path.is_file():
+        raise UserError(f"no Lyapunov measurements at {path}")
+    with open(path, newline="") as f:
+        return [{k: int(v) if k in ("episode", "cases") else float(v) for k, v in row.items()}
+                for row in csv.DictReader(f)]
+
+
+# ---------------------------------------------------------------------------- trajectories
+
+@dataclasses.dataclass
+class Trajectory:
+    """One rollout (learn=False) from a fixed layout, in the robot's starting frame."""
+
+    bearing: int
+    path: np.ndarray
+    """(n, 2) robot centre, robot frame: start at (0, 0) facing +y."""
+    goal_rel: tuple[float, float]
+    obstacle_rel: tuple[float, float]
+    goal_radius: float
+    obstacle_radius: float
+    collision_radius: float
+    walls: np.ndarray
+    """(5, 2) corners of the walls' inner faces in the robot frame (closed polygon)."""
+    steps: int
+    reached: bool
+    contact_steps: int
+
+
+def rollout_trajectories(agent_state: dict, agent, env, cases: list[Case]) -> list[Trajectory]:
+    """Roll out the learner from `agent_state` (learn=False) once per case, each from the
+    same state, so rollouts from different checkpoints are comparable case by case."""
+    sizes = Sizes.of(env)
+    trajectories = []
+    for case in cases:
+        agent.load_state_dict(agent_state)
+        env.task.fixed_layout = case.layout
+        origin = np.array(case.layout.robot_xy)
+        to_robot_frame = -(case.layout.heading - math.pi / 2)
+        points = []
+
+        def record(env_, ts, action):
+            points.append(_rotate(env_.physics.robot_xy() - origin, to_robot_frame))
+
+        stats = run_episode(env, agent, learn=False, on_step=record)
+        corners = np.array([(-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1)]) * FIELD_HALF_SIZE
+        walls = np.array([_rotate(c - origin, to_robot_frame) for c in corners])
+        trajectories.append(Trajectory(
+            case.bearing, np.array(points), case.goal_rel, case.obstacle_rel, sizes.goal,
+            sizes.obstacle, sizes.collision, walls, stats.steps, stats.reached,
+            stats.contact_steps))
+    return trajectories
+
+
+def checkpoint_trajectories(checkpoint_path) -> tuple[int, list[Trajectory]]:
+    """(episode, trajectories) of a saved checkpoint on its run's task, 8 fixed layouts."""
+    from chaos_mj import checkpoint
+    from chaos_mj.train import load_agent, make_env
+
+    loaded = load_agent(checkpoint_path)
+    env = make_env(loaded.run_config)
+    state = checkpoint.load(checkpoint_path).agent_state
+    return loaded.episode, rollout_trajectories(state, loaded.agent, env, trajectory_cases(env))
+
+
+def summarise_trajectories(trajectories: list[Trajectory]) -> dict:
+    """Goals reached, mean steps, rollouts that touched the obstacle, and contact steps."""
+    return {"reached": sum(t.reached for t in trajectories), "cases": len(trajectories),
+            "mean_steps": float(np.mean([t.steps for t in trajectories])),
+            "touched": sum(t.contact_steps > 0 for t in trajectories),
+            "contact_steps": int(sum(t.contact_steps for t in trajectories))}

@@ -1,0 +1,298 @@
+"""``chaos-mj reproduce``: the paper's Fig. 6 and claims, from scratch, in one command.
+
+For every seed (in parallel, one process each): train `--episodes` episodes measuring the
+Lyapunov exponent every `--lyapunov-every` episodes; then change the environment (`--change`,
+default obstacle_radius=3.0) and keep training the same agent for `--change-episodes`; then
+roll out the saved checkpoints on fixed layouts. Finally draw the figures and write
+OUT/report.md. Layout of OUT:
+
+    report.md                     claims, verdicts and numbers, figures embedded
+    learning_curve.png  exploration.png  lyapunov.png  trajectories_seed<N>.png
+    runs/seed<N>/learn/           a normal run directory (+ lyapunov.csv)
+    runs/seed<N>/change/          the continuation in the changed environment
+    runs/seed<N>/trajectories.json
+
+Everything is built in OUT.partial and moved to OUT only once complete, so a failed or
+interrupted reproduction never destroys an earlier one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from chaos_mj.errors import UserError
+
+NAME = "reproduce"
+HELP = "train seeds, change the environment, measure Lyapunov exponents, write OUT/report.md"
+
+DEFAULT_CHANGE = {"obstacle_radius": 3.0}
+"""Why not move the goal: the sensors are egocentric and see no walls, so a moved goal looks
+like the old task from everywhere; a bigger obstacle changes both what the robot sees and
+where it collides, so the old policy must be changed."""
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="run seeds (0 1)")
+    parser.add_argument("--episodes", type=int, default=3000,
+                        help="learning episodes per seed (3000)")
+    parser.add_argument("--change-episodes", type=int, default=1000,
+                        help="episodes after the environment change (1000)")
+    parser.add_argument("--change", dest="change", action="append", default=[],
+                        metavar="NAME=VALUE", help="task option(s) of the changed environment "
+                        "(repeatable; default obstacle_radius=3.0)")
+    parser.add_argument("--task-option", dest="task_options", action="append", default=[],
+                        metavar="NAME=VALUE", help="task option of both phases (repeatable)")
+    parser.add_argument("--agent", default="chaotic", help="learner (chaotic)")
+    parser.add_argument("--preset", default="default", help="learner preset (default)")
+    parser.add_argument("--set", dest="agent_options", action="append", default=[],
+                        metavar="FIELD=VALUE", help="learner config override (repeatable)")
+    parser.add_argument("--lyapunov-every", type=int, default=50,
+                        help="episodes between Lyapunov measurements (50)")
+    parser.add_argument("--out", type=Path, default=Path("reproduction"),
+                        help="output directory (reproduction)")
+    parser.add_argument("--workers", type=int, default=2, help="seeds run at once (2)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace OUT's previous report (only once the new one is complete)")
+
+
+# ---------------------------------------------------------------------------- one seed
+
+@dataclasses.dataclass
+class SeedJob:
+    learn: object
+    """RunConfig of the learning phase."""
+    change: object
+    """RunConfig of the phase after the environment change."""
+    seed_dir: Path
+    figure_dir: Path
+    lyapunov_every: int
+
+
+def continue_run(source_dir: Path, run_dir: Path, config, hooks=()):
+    """Train a new run that starts from `source_dir`'s last checkpoint (learner state and
+    task generator) under `config` (e.g. changed task options). The new run's episodes count
+    from 0 again; config.json records where it started. Hooks also see its episode 0."""
+    from chaos_mj import checkpoint
+    from chaos_mj.train import make_agent, make_env, train
+
+    saved = checkpoint.load(checkpoint.latest(Path(source_dir) / "checkpoints"))
+    env = make_env(config)
+    agent = make_agent(config)
+    checkpoint.restore(saved, agent, env)
+    run_dir.mkdir(parents=True)
+    payload = {"run": config.to_dict(), "agent_config": agent.config.to_dict(),
+               "run_name": config.run_name(),
+               "started_from": {"run": os.path.relpath(source_dir, run_dir),
+                                "episode": saved.episode}}
+    (run_dir / "config.json").write_text(json.dumps(payload, indent=2) + "\n")
+    checkpoint.save(run_dir / "checkpoints", agent, env, episode=0, env_steps=0)
+    for hook in hooks:
+        hook(0, agent, env, run_dir)
+    return train(None, run_dir, resume=True, progress=False, hooks=hooks)
+
+
+def reproduce_seed(job: SeedJob) -> dict:
+    """Both training phases and the trajectory rollouts of one seed; returns wall times."""
+    from chaos_mj.analysis import LyapunovMonitor
+    from chaos_mj.train import train
+
+    seed = job.learn.seed
+    learn_dir, change_dir = job.seed_dir / "learn", job.seed_dir / "change"
+    start = time.perf_counter()
+    print(f"seed {seed}: learning, {job.learn.episodes} episodes", flush=True)
+    train(job.learn, learn_dir, progress=False,
+          hooks=(LyapunovMonitor(job.learn, job.lyapunov_every),))
+    learned = time.perf_counter()
+    print(f"seed {seed}: learned in {learned - start:.0f} s; environment changed, "
+          f"{job.change.episodes} more episodes", flush=True)
+    continue_run(learn_dir, change_dir, job.change,
+                 hooks=(LyapunovMonitor(job.change, job.lyapunov_every),))
+    changed = time.perf_counter()
+    figure = _trajectories(seed, learn_dir, change_dir, job.seed_dir, job.figure_dir)
+    done = time.perf_counter()
+    print(f"seed {seed}: done in {done - start:.0f} s", flush=True)
+    return {"seed": seed, "learn_s": learned - start, "change_s": changed - learned,
+            "trajectories_s": done - changed, "trajectory_figure": figure}
+
+
+def _trajectories(seed, learn_dir, change_dir, seed_dir, figure_dir) -> str:
+    """Roll out the checkpoints before/middle/after learning and before/after re-learning."""
+    from chaos_mj import analysis, checkpoint, figures, report
+
+    learn_eps = checkpoint.episodes_saved(learn_dir / "checkpoints")
+    change_eps = checkpoint.episodes_saved(change_dir / "checkpoints")
+    last = learn_eps[-1]
+    middle = [e for e in learn_eps if 0 < e < last]
+    picks = [("before", learn_dir, learn_eps[0], f"before learning\nep {learn_eps[0]}")]
+    if middle:
+        m = min(middle, key=lambda e: abs(e - last / 2))
+        picks.append(("middle", learn_dir, m, f"learning\nep {m}"))
+    picks += [("after", learn_dir, last, f"after learning\nep {last}"),
+              ("change_start", change_dir, 0, f"changed env.\nep {last} + 0"),
+              ("change_end", change_dir, change_eps[-1],
+               f"re-learned\nep {last} + {change_eps[-1]}")]
+    summaries, panels = {}, []
+    for key, run_dir, episode, label in picks:
+        path = run_dir / "checkpoints" / f"ep{episode:06d}.npz"
+        _, rollouts = analysis.checkpoint_trajectories(path)
+        summaries[key] = {"episode": episode, **analysis.summarise_trajectories(rollouts)}
+        panels.append((label, rollouts))
+    (seed_dir / report.TRAJECTORIES_JSON).write_text(json.dumps(summaries, indent=2) + "\n")
+    name = f"trajectories_seed{seed}.png"
+    figures.trajectories(panels, figure_dir / name,
+                         title=f"seed {seed}: trajectories on fixed layouts (Fig. 6b, 6c), "
+                               "robot frame, learn=False")
+    return name
+
+
+# ---------------------------------------------------------------------------- the command
+
+def _jobs(args, staging: Path) -> list[SeedJob]:
+    from chaos_mj.analysis import LyapunovSettings
+    from chaos_mj.commands.train import parse_assignments
+    from chaos_mj.train import RunConfig, make_env
+
+    if args.episodes < 1:
+        raise UserError(f"--episodes must be a positive integer, got {args.episodes}")
+    if args.change_episodes < 1:
+        raise UserError(f"--change-episodes must be a positive integer, got {args.change_episodes}")
+    if args.workers < 1:
+        raise UserError(f"--workers must be a positive integer, got {args.workers}")
+    if args.lyapunov_every < 1:
+        raise UserError(f"--lyapunov-every must be a positive integer, got {args.lyapunov_every}")
+    if len(set(args.seeds)) != len(args.seeds) or min(args.seeds) < 0:
+        raise UserError(f"--seeds must be distinct non-negative integers, got {args.seeds}")
+    task_options = parse_assignments(args.task_options, "--task-option")
+    change = parse_assignments(args.change, "--change") if args.change else dict(DEFAULT_CHANGE)
+    agent_options = parse_assignments(args.agent_options, "--set")
+    jobs = []
+    for seed in args.seeds:
+        common = dict(agent=args.agent, preset=args.preset, agent_options=agent_options, seed=seed)
+        learn = RunConfig(task_options=task_options, episodes=args.episodes,
+                          checkpoint_every=_checkpoint_every(args.episodes), **common).validate()
+        changed = RunConfig(task_options={**task_options, **change},
+                            episodes=args.change_episodes,
+                            checkpoint_every=_checkpoint_every(args.change_episodes),
+                            **common).validate()
+        jobs.append(SeedJob(learn, changed, staging / "runs" / f"seed{seed}", staging,
+                            args.lyapunov_every))
+    for config in (jobs[0].learn, jobs[0].change):  # bad task options fail here, not in a worker
+        LyapunovSettings().validate(make_env(config).task.config.time_limit_steps)
+    return jobs
+
+
+def _checkpoint_every(episodes: int) -> int:
+    """250, or half the run when shorter (the trajectory plots need a middle checkpoint)."""
+    return max(1, min(250, episodes // 2))
+
+
+def _check_out_dir(out: Path, overwrite: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} is a file, not a directory")
+    if (out / "report.md").exists():
+        if not overwrite:
+            raise UserError(f"{out} already holds a report; pass --overwrite to replace it "
+                            "(the old one stays until the new one is complete)")
+    elif out.is_dir() and any(out.iterdir()):
+        raise UserError(f"{out} holds other files and no report; choose a new or empty directory")
+
+
+def _publish(staging: Path, out: Path) -> None:
+    """Move the finished reproduction into place, then drop the previous one."""
+    old = out.with_name(out.name + ".old")
+    shutil.rmtree(old, ignore_errors=True)
+    if out.exists():
+        os.replace(out, old)
+    os.replace(staging, out)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def run(args) -> int:
+    from chaos_mj import report
+
+    out = Path(args.out)
+    _check_out_dir(out, args.overwrite)
+    staging = out.with_name(out.name + ".partial")
+    jobs = _jobs(args, staging)
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    start = time.perf_counter()
+    try:
+        workers = min(args.workers, len(jobs))
+        if workers == 1:
+            results = [reproduce_seed(job) for job in jobs]
+        else:
+            with multiprocessing.get_context("spawn").Pool(workers) as pool:
+                results = pool.map(reproduce_seed, jobs, chunksize=1)
+        figures = _summary_figures(jobs, staging)
+        evidence = [report.read_seed(job.learn.seed, job.seed_dir) for job in jobs]
+        claims = report.evaluate(evidence, figures)
+        setup = _setup(args, jobs, results, time.perf_counter() - start)
+        (staging / "report.md").write_text(report.render(claims, setup, figures))
+        (staging / "timing.json").write_text(json.dumps(
+            {"wall_seconds": round(time.perf_counter() - start, 1), "seeds": results},
+            indent=2) + "\n")
+    except BaseException:
+        print(f"reproduction stopped: its partial results are in {staging}; "
+              f"{out} is unchanged", file=sys.stderr)
+        raise
+    _publish(staging, out)
+    n = len(jobs)
+    print(f"{out / 'report.md'}: " + "; ".join(f"{c.key} {c.held}/{n}" for c in claims)
+          + f" ({(time.perf_counter() - start) / 60:.1f} min)")
+    return 0
+
+
+def _summary_figures(jobs: list[SeedJob], out: Path) -> dict[str, str]:
+    """Learning curve, exploration and Lyapunov figures of all seeds, both phases end to end."""
+    from chaos_mj import figures
+    from chaos_mj.analysis import read_lyapunov
+    from chaos_mj.train import read_metrics
+
+    series = []
+    for job in jobs:
+        offset = job.learn.episodes
+        learn_dir, change_dir = job.seed_dir / "learn", job.seed_dir / "change"
+        metrics = read_metrics(learn_dir) + [
+            {**r, "episode": r["episode"] + offset} for r in read_metrics(change_dir)]
+        lyapunov = read_lyapunov(learn_dir) + [
+            {**r, "episode": r["episode"] + offset} for r in read_lyapunov(change_dir)]
+        series.append(figures.Series(f"seed {job.learn.seed}", metrics, lyapunov, offset))
+    paths = {"learning_curve": figures.learning_curves(series, out / "learning_curve.png"),
+             "exploration": figures.exploration(series, out / "exploration.png"),
+             "lyapunov": figures.lyapunov(series, out / "lyapunov.png")}
+    named = {key: path.name for key, path in paths.items()}
+    named["trajectories"] = f"trajectories_seed{jobs[0].learn.seed}.png"
+    return named
+
+
+def _setup(args, jobs, results, wall: float) -> dict:
+    from chaos_mj.analysis import LyapunovSettings
+
+    def options(d):
+        return ", ".join(f"{k}={json.dumps(v)}" for k, v in d.items())
+
+    change = {k: v for k, v in jobs[0].change.task_options.items()
+              if jobs[0].learn.task_options.get(k) != v}
+    command = ["chaos-mj reproduce", "--seeds", *map(str, args.seeds), "--episodes",
+               str(args.episodes), "--change-episodes", str(args.change_episodes)]
+    command += [f"--change {k}={json.dumps(v)}" for k, v in change.items()]
+    command += [f"--task-option {k}={json.dumps(v)}" for k, v in jobs[0].learn.task_options.items()]
+    command += [f"--set {item}" for item in args.agent_options]
+    command += ["--lyapunov-every", str(args.lyapunov_every), "--workers", str(args.workers)]
+    return {"seeds": list(args.seeds), "episodes": args.episodes,
+            "change_episodes": args.change_episodes, "change_text": options(change),
+            "task_text": options(jobs[0].learn.task_options) or "the defaults",
+            "agent": args.agent, "preset": args.preset,
+            "agent_options": options(jobs[0].learn.agent_options),
+            "wall_minutes": wall / 60, "workers": min(args.workers, len(jobs)),
+            "command": " ".join(command), "lyapunov_every": args.lyapunov_every,
+            "lyapunov": dataclasses.asdict(LyapunovSettings()),
+            "trajectory_figures": [r["trajectory_figure"] for r in results]}

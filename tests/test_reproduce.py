@@ -1,0 +1,114 @@
+"""`chaos-mj reproduce` and `chaos-mj plot` end to end on a tiny reproduction, and bad input."""
+
+import re
+
+import numpy as np
+import pytest
+
+from chaos_mj import checkpoint
+from chaos_mj.cli import main
+from chaos_mj.commands import reproduce
+
+TINY = ["--seeds", "0", "--episodes", "6", "--change-episodes", "3",
+        "--task-option", "time_limit_steps=60", "--workers", "1"]
+FIGURES = ("learning_curve.png", "exploration.png", "lyapunov.png", "trajectories_seed0.png",
+           "trajectories_seed1.png")
+CLAIM_KEYS = ("steps", "trajectories", "le_decreases", "le_positive", "le_positive_benettin",
+              "exploration", "saturation", "le_rises", "exploration_rises", "relearns")
+
+
+def cli(capsys, *argv):
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.err.strip()
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """Two seeds on two spawned worker processes (the default path), tiny episodes."""
+    out = tmp_path_factory.mktemp("repro") / "out"
+    argv = [*TINY, "--seeds", "0", "1", "--workers", "2"]
+    assert main(["reproduce", *argv, "--out", str(out)]) == 0
+    return out
+
+
+def test_tiny_reproduction_writes_every_figure_and_the_claims_table(tiny):
+    report = (tiny / "report.md").read_text()
+    for name in FIGURES:
+        assert (tiny / name).stat().st_size > 5_000, name
+        assert f"]({name})" in report, name  # embedded by relative link
+    table = [line for line in report.splitlines() if re.match(r"\| \d+ \|", line)]
+    assert len(table) == len(CLAIM_KEYS)
+    for line in table:
+        assert line.count(" | ") == 4  # five cells: no stray pipe inside a cell
+        assert re.search(r"\*\*(all seeds|no seed|\d of 2 seeds)\*\*", line)
+    assert "does NOT hold" in report or "Every claim held" in report
+    assert "steps" in report and "first/last" in report and "Benettin" in report
+    assert not (tiny.parent / "out.partial").exists()
+
+    assert report.count("   - seed 0: ") == report.count("   - seed 1: ") == len(CLAIM_KEYS)
+    for seed in (tiny / "runs" / "seed0", tiny / "runs" / "seed1"):
+        for phase, episodes in (("learn", 6), ("change", 3)):
+            rows = (seed / phase / "lyapunov.csv").read_text().splitlines()
+            assert rows[0].startswith("episode,le_closed_loop")
+            assert [int(r.split(",")[0]) for r in rows[1:]] == [0, episodes]
+            assert len((seed / phase / "metrics.csv").read_text().splitlines()) == episodes + 1
+        assert (seed / "trajectories.json").is_file()
+
+
+def test_the_change_phase_continues_the_learned_agent_in_the_changed_task(tiny):
+    seed = tiny / "runs" / "seed0"
+    learned = checkpoint.load(seed / "learn" / "checkpoints" / "ep000006.npz").agent_state
+    start = checkpoint.load(seed / "change" / "checkpoints" / "ep000000.npz").agent_state
+    for name in ("W_in", "W_out", "u", "critic_w_out"):
+        np.testing.assert_array_equal(start[name], learned[name], err_msg=name)
+    config = (seed / "change" / "config.json").read_text()
+    assert '"obstacle_radius": 3.0' in config and '"started_from"' in config
+
+
+def test_plot_redraws_a_runs_figures(tiny, tmp_path, capsys):
+    code, err = cli(capsys, "plot", str(tiny / "runs" / "seed0" / "learn"), "--out", str(tmp_path))
+    assert code == 0, err
+    for name in ("learning_curve.png", "exploration.png", "lyapunov.png", "trajectories.png"):
+        assert (tmp_path / name).stat().st_size > 5_000, name
+
+
+def test_an_existing_report_is_kept_without_overwrite_and_on_a_failed_run(tiny, capsys,
+                                                                          monkeypatch):
+    before = (tiny / "report.md").read_bytes()
+    code, err = cli(capsys, "reproduce", *TINY, "--out", str(tiny))
+    assert code == 2 and "already holds a report" in err and "\n" not in err
+
+    def crash(job):
+        raise RuntimeError("simulated crash in a seed")
+
+    monkeypatch.setattr(reproduce, "reproduce_seed", crash)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        main(["reproduce", *TINY, "--out", str(tiny), "--overwrite"])
+    assert (tiny / "report.md").read_bytes() == before
+    assert (tiny / "lyapunov.png").is_file()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["reproduce", "--episodes", "0"], "--episodes must be a positive integer"),
+    (["reproduce", "--change-episodes", "-1"], "--change-episodes must be a positive integer"),
+    (["reproduce", "--workers", "0"], "--workers must be a positive integer"),
+    (["reproduce", "--seeds", "1", "1"], "--seeds must be distinct"),
+    (["reproduce", "--change", "obstacle_size=2"], "unknown reach_avoid option"),
+    (["reproduce", "--task-option", "time_limit_steps=5"], "Lyapunov warm-up"),
+    (["reproduce", "--set", "gamma=2"], "gamma must lie in [0, 1]"),
+    (["plot", "MISSING"], "no run directory at"),
+])
+def test_bad_input_is_one_clear_line(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    code, err = cli(capsys, *argv, *(["--out", "o"] if argv[0] == "reproduce" else []))
+    assert code == 2
+    assert err.startswith("chaos-mj: error:") and message in err and "\n" not in err
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
+
+
+def test_a_directory_holding_other_files_is_refused(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("mine")
+    code, err = cli(capsys, "reproduce", *TINY, "--out", str(tmp_path))
+    assert code == 2 and "holds other files" in err
+    assert (tmp_path / "notes.txt").read_text() == "mine"
