@@ -43,13 +43,17 @@ class AgentConfig:
     output_weight_scale: float = 1.0
     """Initial actor output weights W_out ~ U[-w, w] (trained). 1 in both presets."""
 
-    actor_eta: float = 0.01
-    """Actor learning rate: W += actor_eta * TD_t * C_t. Default 0.01; paper form 0.003."""
+    actor_eta: float = 0.03
+    """Actor learning rate: W += actor_eta * TD_t * C_t. Default 0.03 (tuned on the MuJoCo
+    task, see README "Learning results"); paper form 0.003."""
 
-    actor_bias_eta_scale: float = 1.0
+    actor_bias_eta_scale: float = 0.2
     """Multiplies actor_eta for the actor's biases (trained as connections from a constant
     input 1, with their own traces). 1 trains them like every other connection; 0 freezes
-    them at 0. [choice]: the paper names only the input->hidden and hidden->output weights."""
+    them at 0. [choice]: the paper names only the input->hidden and hidden->output weights.
+    Default 0.2: a bias trace sums the output changes (a clean, telescoping signal), so at
+    the full rate the output biases drift and saturate the outputs before the weights learn;
+    the paper preset keeps 1."""
 
     # --- critic: layered net, n_inputs -> n_critic_hidden -> 1 linear value ---
     n_critic_hidden: int = 10
@@ -61,8 +65,10 @@ class AgentConfig:
     critic_output_weight_scale: float = 0.5
     """Initial critic hidden->value weights ~ U[-w, w]. [choice] 0.5."""
 
-    critic_eta: float = 0.3
-    """Critic learning rate: w += critic_eta * TD_t * e_t (back-propagation on the TD error)."""
+    critic_eta: float = 0.1
+    """Critic learning rate: w += critic_eta * TD_t * e_t (back-propagation on the TD error).
+    Default 0.1 (with TD(0.9) eligibility, 0.3 made the critic's output weights blow up on
+    this task's ray cells); paper form 0.3."""
 
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
@@ -187,10 +193,12 @@ def field_docs() -> dict[str, str]:
 
 PRESETS: dict[str, AgentConfig] = {
     # Feasibility study's best (METHOD.md sec. 4): leaky tau 2, inputs U[-2,2], a = 3,
-    # actor eta 0.01, critic TD(0.9). These are the dataclass defaults.
+    # critic TD(0.9); then tuned on the MuJoCo task: actor eta 0.03 with biases at 0.2 of it,
+    # critic eta 0.1. These are the dataclass defaults.
     "default": AgentConfig(),
     # The paper's form exactly as written: no leak, a = 1.5, one-step backprop critic.
     "paper": AgentConfig(
+        actor_bias_eta_scale=1.0,
         tau=1.0,
         feedback_weight_scale=1.5,
         input_weight_scale=0.5,
