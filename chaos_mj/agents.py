@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from chaos_mj import baseline
 from chaos_mj import config as chaotic_config
 from chaos_mj.agent import ChaoticActorCritic
 from chaos_mj.errors import UserError
@@ -31,6 +32,7 @@ class AgentSpec:
 
 AGENTS: dict[str, AgentSpec] = {
     "chaotic": AgentSpec(ChaoticActorCritic, chaotic_config.AgentConfig, chaotic_config.PRESETS),
+    "noise": AgentSpec(baseline.NoiseActorCritic, baseline.NoiseConfig, baseline.PRESETS),
 }
 
 

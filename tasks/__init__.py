@@ -28,3 +28,11 @@ def load(name: str, seed=None, environment_kwargs=None, **options):
 
 
 __all__ = ["ALL_TASKS", "TaskError", "load"]
+
+# Gymnasium: gymnasium.make("chaos_mj/ReachAvoid-v0", **options) (see tasks/gym_env.py).
+# A string entry point, so shimmy is imported only when such an environment is made.
+import gymnasium as _gymnasium  # noqa: E402
+
+GYM_ENV_ID = "chaos_mj/ReachAvoid-v0"
+if GYM_ENV_ID not in _gymnasium.registry:
+    _gymnasium.register(id=GYM_ENV_ID, entry_point="tasks.gym_env:make_reach_avoid")

@@ -1,0 +1,72 @@
+"""scripts/compare.py: a very short comparison writes the tables and the plot."""
+
+import csv
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "compare.py"
+
+
+def load_compare():
+    spec = importlib.util.spec_from_file_location("compare", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["compare"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def run_compare(out, agents, env_steps, seeds="2", workers="2"):
+    result = subprocess.run(
+        [sys.executable, str(SCRIPT), "--agents", agents, "--seeds", seeds, "--env-steps",
+         str(env_steps), "--out", str(out), "--workers", workers],
+        capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result.stdout
+
+
+def read_rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_short_compare_writes_table_and_plot(tmp_path):
+    stdout = run_compare(tmp_path, "noise,chaotic", env_steps=1500, seeds="1")
+    rows = read_rows(tmp_path / "compare.csv")
+    assert [(row["agent"], row["seed"]) for row in rows] == [("chaotic", "0"), ("noise", "0")]
+    for row in rows:
+        assert 0 < int(row["env_steps"]) <= 1500 and int(row["episodes"]) >= 1
+        assert 0.0 <= float(row["success_last100"]) <= 1.0
+        assert row["env_steps_to_0.9"] == ""  # 100 episodes never fit in 1500 steps
+    text = (tmp_path / "compare.md").read_text()
+    assert text in stdout
+    assert text.count("| chaotic (ChNN") == 1 and text.count("| noise actor-critic") == 1
+    assert "PPO" not in text
+    assert (tmp_path / "compare.png").stat().st_size > 10_000
+    episodes = read_rows(tmp_path / "runs" / "noise-seed0" / "episodes.csv")
+    assert int(episodes[-1]["env_steps"]) == int(rows[1]["env_steps"])
+
+
+def test_metrics_helpers():
+    compare = load_compare()
+    np.testing.assert_allclose(compare.running_mean([1, 2, 3, 4], window=2), [1, 1.5, 2.5, 3.5])
+    episodes = [{"reached": i >= 20, "env_steps": 10 * (i + 1), "steps": 10} for i in range(200)]
+    # The window of episodes 11..110 is the first with >= 90 successes: episode 110.
+    assert compare.steps_to_success(episodes) == 1100
+    assert compare.steps_to_success(episodes[:99]) is None
+    assert compare.parse_seeds("3") == [0, 1, 2] and compare.parse_seeds("4,7") == [4, 7]
+
+
+def test_short_compare_with_ppo(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    run_compare(tmp_path, "ppo,noise", env_steps=2000, seeds="1", workers="1")
+    rows = read_rows(tmp_path / "compare.csv")
+    assert [row["agent"] for row in rows] == ["noise", "ppo"]
+    ppo = rows[1]
+    assert 0 < int(ppo["env_steps"]) <= 2000 and int(ppo["episodes"]) >= 2
+    assert "| PPO (Stable-Baselines3)" in (tmp_path / "compare.md").read_text()
