@@ -15,7 +15,8 @@ def add_arguments(parser):
     parser.add_argument("--task", default="reach_avoid", help="task name (default reach_avoid)")
     parser.add_argument("--agent", default="chaotic", help="learner: chaotic (default) or noise")
     parser.add_argument("--preset", default="default",
-                        help="named config of the learner (chaotic: default, paper)")
+                        help="named config of the learner (chaotic: default, paper; "
+                        "noise: default, bptt)")
     parser.add_argument("--set", dest="agent_options", action="append", default=[],
                         metavar="FIELD=VALUE", help="override a learner config field (repeatable)")
     parser.add_argument("--task-option", dest="task_options", action="append", default=[],
