@@ -19,11 +19,10 @@ Typical loop::
 
 from __future__ import annotations
 
-import copy as _copy
-
 import numpy as np
 
 from chaos_mj import kernels
+from chaos_mj.actor_critic import RecurrentActorCritic
 from chaos_mj.config import AgentConfig
 from chaos_mj.errors import UserError
 
@@ -39,7 +38,7 @@ _ARRAYS = _ACTOR_WEIGHTS + _ACTOR_TRACES + _ACTOR_STATE + _CRITIC_WEIGHTS + _CRI
 _SCALARS = ("value", "last_td", "last_value", "last_output_change", "in_episode")
 
 
-class ChaoticActorCritic:
+class ChaoticActorCritic(RecurrentActorCritic):
     """Actor: n_inputs -> n_hidden recurrent chaotic units -> n_outputs; critic: layered net.
 
     Public read-outs after each step: `last_td`, `last_value` (critic's V of the latest
@@ -48,13 +47,12 @@ class ChaoticActorCritic:
     `in_episode`. `value` is the cached V(s_t) that the next TD subtracts.
     """
 
+    ARRAYS = _ARRAYS
+    SCALARS = _SCALARS
+
     def __init__(self, config: AgentConfig, n_inputs: int, n_outputs: int, seed: int):
         config.validate()
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise UserError(f"seed must be an integer, got {seed!r}")
-        for name, n in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
-            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-                raise UserError(f"{name} must be a positive integer, got {n!r}")
+        self.check_sizes(n_inputs, n_outputs, seed)
         self.config = config
         self.n_inputs = int(n_inputs)
         self.n_outputs = int(n_outputs)
@@ -173,65 +171,7 @@ class ChaoticActorCritic:
     def _act_params(self) -> tuple[float, float, float]:
         return self._leak, self._decay, self.config.critic_value_offset
 
-    def _as_observation(self, obs) -> np.ndarray:
-        s = np.ascontiguousarray(obs, dtype=np.float64)
-        if s.shape != (self.n_inputs,):
-            raise ValueError(f"observation must have shape ({self.n_inputs},), got {s.shape}")
-        return s
-
-    # ------------------------------------------------------------------ read-outs
-    @property
-    def hidden(self) -> np.ndarray:
-        """Copy of the hidden outputs x_t, in (-0.5, 0.5)."""
-        return self.x.copy()
-
-    @property
-    def outputs(self) -> np.ndarray:
-        """Copy of the latest outputs o_t (the last action)."""
-        return self.o.copy()
-
-    def critic_value(self, obs) -> float:
-        """V(obs) with the current critic weights (pure)."""
-        h = np.empty(self.config.n_critic_hidden)
-        return kernels.critic_value(
-            self.critic_W_in, self.critic_b_in, self.critic_w_out, self.critic_b_out,
-            self.config.critic_value_offset, self._as_observation(obs), h,
-        )  # fmt: skip
-
-    # ------------------------------------------------------------------ dynamics (Lyapunov)
-    def hidden_state(self) -> np.ndarray:
-        """Copy of the actor's internal state u (n_hidden floats): the full state of the
-        recurrent dynamics, since x = f(u). Perturb this to measure Lyapunov exponents
-        (the paper perturbs "the internal states of hidden neurons")."""
-        return self.u.copy()
-
-    def set_hidden_state(self, state) -> None:
-        """Set the internal state u (and x = f(u) with it)."""
-        u = np.array(state, dtype=np.float64)
-        if u.shape != self.u.shape or not np.all(np.isfinite(u)):
-            raise ValueError(f"hidden state must be {self.u.shape[0]} finite floats")
-        self.u[:] = u
-        self.x[:] = kernels.hidden_outputs(u)
-
-    def dynamics_step(self, obs, state) -> tuple[np.ndarray, np.ndarray]:
-        """PURE actor step from internal state `state` on input obs: (next state, action).
-
-        Changes nothing in the agent (no traces, no learning). From state = hidden_state()
-        it gives exactly the state and action that acting on obs would give.
-        """
-        u = np.ascontiguousarray(state, dtype=np.float64)
-        if u.shape != self.u.shape:
-            raise ValueError(f"state must have shape {self.u.shape}, got {u.shape}")
-        return kernels.actor_dynamics(
-            self.W_in, self.b_in, self.W_fb, self.W_out, self.b_out, self._leak,
-            self._as_observation(obs), u,
-        )  # fmt: skip
-
     # ------------------------------------------------------------------ saving
-    def copy(self) -> "ChaoticActorCritic":
-        """Independent deep copy (measure on it without touching the learning run)."""
-        return _copy.deepcopy(self)
-
     def state_dict(self) -> dict[str, np.ndarray]:
         """Copies of every array and cached scalar; loading it resumes bit-identically.
 
@@ -276,9 +216,3 @@ class ChaoticActorCritic:
         self.last_value = float(arrays["last_value"])
         self.last_output_change = float(arrays["last_output_change"])
         self.in_episode = bool(arrays["in_episode"] != 0.0)
-
-    def weights_finite(self) -> bool:
-        """True if every weight, trace, eligibility and state value is finite."""
-        return all(np.all(np.isfinite(getattr(self, name))) for name in _ARRAYS) and all(
-            np.isfinite(getattr(self, name)) for name in _SCALARS
-        )

@@ -37,7 +37,6 @@ drives the outputs into saturation (seen here: the robot ends up driving backwar
 from __future__ import annotations
 
 import ast
-import copy as _copy
 import dataclasses
 import inspect
 import math
@@ -48,6 +47,7 @@ import numpy as np
 from numba import njit
 
 from chaos_mj import kernels
+from chaos_mj.actor_critic import RecurrentActorCritic
 from chaos_mj.config import _check_type
 from chaos_mj.errors import UserError
 
@@ -363,7 +363,7 @@ _SCALARS = ("value", "last_td", "last_value", "last_output_change", "in_episode"
 _RNG_KEY = "noise_rng_state"  # PCG64 state as uint64[6]: state hi/lo, inc hi/lo, has_uint32, uinteger
 
 
-class NoiseActorCritic:
+class NoiseActorCritic(RecurrentActorCritic):
     """Actor: n_inputs -> n_hidden recurrent (non-chaotic) units -> n_outputs, plus Gaussian
     noise on the outputs; critic: the chaotic learner's layered TD(lambda) net.
 
@@ -372,16 +372,16 @@ class NoiseActorCritic:
     excluded), `in_episode`; and `action` (o_t + noise, clipped: what the robot got).
     """
 
+    ARRAYS = _ARRAYS
+    SCALARS = _SCALARS
+
     def __init__(self, config: NoiseConfig, n_inputs: int, n_outputs: int, seed: int):
         config.validate()
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise UserError(f"seed must be an integer, got {seed!r}")
-        for name, n in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
-            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-                raise UserError(f"{name} must be a positive integer, got {n!r}")
+        self.check_sizes(n_inputs, n_outputs, seed)
         self.config = config
         self.n_inputs = int(n_inputs)
         self.n_outputs = int(n_outputs)
+        self._leak = 1.0  # no leak: the paper's conventional actor
         self._decay = config.gamma * config.critic_lambda
         self._init_arrays(int(seed))
         self._rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(1)[0])
@@ -484,12 +484,6 @@ class NoiseActorCritic:
     def _kernel_arrays(self) -> tuple[np.ndarray, ...]:
         return tuple(getattr(self, name) for name in _ARRAYS)
 
-    def _as_observation(self, obs) -> np.ndarray:
-        s = np.ascontiguousarray(obs, dtype=np.float64)
-        if s.shape != (self.n_inputs,):
-            raise ValueError(f"observation must have shape ({self.n_inputs},), got {s.shape}")
-        return s
-
     def exploration_gradient(self) -> dict[str, np.ndarray]:
         """d(n . o_t)/dW of the last action (n = its noise), at the current weights,
         back-propagated through the BPTT window; keys W_in, b_in, W_fb, W_out, b_out
@@ -506,55 +500,11 @@ class NoiseActorCritic:
 
     # ------------------------------------------------------------------ read-outs
     @property
-    def hidden(self) -> np.ndarray:
-        """Copy of the hidden outputs x_t, in (-0.5, 0.5)."""
-        return self.x.copy()
-
-    @property
-    def outputs(self) -> np.ndarray:
-        """Copy of the latest network outputs o_t (the action before noise)."""
-        return self.o.copy()
-
-    @property
     def last_action(self) -> np.ndarray:
         """Copy of the latest action clip(o_t + noise, -0.5, 0.5)."""
         return self.action.copy()
 
-    def critic_value(self, obs) -> float:
-        """V(obs) with the current critic weights (pure)."""
-        h = np.empty(self.config.n_critic_hidden)
-        return kernels.critic_value(self.critic_W_in, self.critic_b_in, self.critic_w_out,
-                                    self.critic_b_out, self.config.critic_value_offset,
-                                    self._as_observation(obs), h)
-
-    # ------------------------------------------------------------------ dynamics (Lyapunov)
-    def hidden_state(self) -> np.ndarray:
-        """Copy of the actor's internal state u (x = f(u))."""
-        return self.u.copy()
-
-    def set_hidden_state(self, state) -> None:
-        """Set the internal state u (and x = f(u) with it)."""
-        u = np.array(state, dtype=np.float64)
-        if u.shape != self.u.shape or not np.all(np.isfinite(u)):
-            raise ValueError(f"hidden state must be {self.u.shape[0]} finite floats")
-        self.u[:] = u
-        self.x[:] = kernels.hidden_outputs(u)
-
-    def dynamics_step(self, obs, state) -> tuple[np.ndarray, np.ndarray]:
-        """PURE actor step from internal state `state` on obs: (next state, network output).
-
-        No noise is drawn and nothing in the agent changes."""
-        u = np.ascontiguousarray(state, dtype=np.float64)
-        if u.shape != self.u.shape:
-            raise ValueError(f"state must have shape {self.u.shape}, got {u.shape}")
-        return kernels.actor_dynamics(self.W_in, self.b_in, self.W_fb, self.W_out, self.b_out,
-                                      1.0, self._as_observation(obs), u)
-
     # ------------------------------------------------------------------ saving
-    def copy(self) -> "NoiseActorCritic":
-        """Independent deep copy, noise generator included."""
-        return _copy.deepcopy(self)
-
     def state_dict(self) -> dict[str, np.ndarray]:
         """Copies of every array, cached scalar and the noise generator's state; loading it
         resumes bit-identically. The config is not included."""
@@ -601,11 +551,6 @@ class NoiseActorCritic:
         self.in_episode = bool(arrays["in_episode"] != 0.0)
         self.n_past = int(n_past)
         self._rng.bit_generator.state = rng_state
-
-    def weights_finite(self) -> bool:
-        """True if every weight, state value and cached scalar is finite."""
-        return all(np.all(np.isfinite(getattr(self, name))) for name in _ARRAYS) and all(
-            np.isfinite(getattr(self, name)) for name in _SCALARS)
 
 
 # ============================================================================= generator state

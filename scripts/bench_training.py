@@ -15,7 +15,6 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
 
 from chaos_mj.rollout import observation_vector
 from chaos_mj.train import RunConfig, make_agent, make_env
