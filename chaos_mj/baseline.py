@@ -36,11 +36,7 @@ drives the outputs into saturation (seen here: the robot ends up driving backwar
 
 from __future__ import annotations
 
-import ast
 import dataclasses
-import inspect
-import math
-import textwrap
 from typing import Any
 
 import numpy as np
@@ -48,7 +44,7 @@ from numba import njit
 
 from chaos_mj import kernels
 from chaos_mj.actor_critic import RecurrentActorCritic
-from chaos_mj.config import _check_type
+from chaos_mj.config import ConfigFields
 from chaos_mj.errors import UserError
 
 
@@ -56,8 +52,10 @@ from chaos_mj.errors import UserError
 
 
 @dataclasses.dataclass(frozen=True)
-class NoiseConfig:
+class NoiseConfig(ConfigFields):
     """Hyper-parameters of the noise-driven actor and its layered critic."""
+
+    LABEL = "noise agent config"
 
     # --- actor: recurrent, NOT chaotic, n_inputs -> n_hidden -> n_outputs ---
     n_hidden: int = 100
@@ -119,65 +117,22 @@ class NoiseConfig:
     # ------------------------------------------------------------------
     def validate(self) -> "NoiseConfig":
         """Raise `UserError` naming the first bad field; return self so calls can chain."""
-        for name, kind in _FIELD_TYPES.items():
-            value = _check_type(name, getattr(self, name), kind)
-            if kind is float and not math.isfinite(value):
-                raise UserError(f"{name} must be a finite number, got {value}")
-        for name in ("n_hidden", "n_critic_hidden", "bptt_steps"):
-            if getattr(self, name) < 1:
-                raise UserError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        self.check_fields()
+        self.check_ranges(positive_ints=("n_hidden", "n_critic_hidden", "bptt_steps"))
         if self.bptt_steps > 1000:
             raise UserError(f"bptt_steps must be <= 1000, got {self.bptt_steps}")
-        for name in ("feedback_weight_scale", "input_weight_scale", "output_weight_scale",
-                     "noise_sigma", "actor_eta", "critic_input_weight_scale",
-                     "critic_output_weight_scale", "critic_eta"):
-            if getattr(self, name) < 0.0:
-                raise UserError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("gamma", "critic_lambda"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise UserError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
+        self.check_ranges(
+            non_negative=("feedback_weight_scale", "input_weight_scale", "output_weight_scale",
+                          "noise_sigma", "actor_eta", "critic_input_weight_scale",
+                          "critic_output_weight_scale", "critic_eta"),
+            unit_interval=("gamma", "critic_lambda"),
+        )
         return self
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain {field: value} mapping (JSON/TOML friendly)."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "NoiseConfig":
-        """Build and validate a config from a mapping; missing fields keep their defaults.
-        Unknown fields and ill-typed values raise `UserError` (as `AgentConfig.from_dict`)."""
-        if not isinstance(d, dict):
-            raise UserError(f"noise agent config must be a mapping of fields, got {type(d).__name__}")
-        unknown = sorted(set(d) - set(_FIELD_TYPES))
-        if unknown:
-            raise UserError(f"unknown noise agent config field(s): {', '.join(map(str, unknown))}; "
-                            f"valid fields: {', '.join(_FIELD_TYPES)}")
-        values = {name: _check_type(name, v, _FIELD_TYPES[name]) for name, v in d.items()}
-        return cls(**values).validate()
-
-    def replace(self, **overrides: Any) -> "NoiseConfig":
-        """A copy with some fields changed (same checks as `from_dict`)."""
-        return NoiseConfig.from_dict({**self.to_dict(), **overrides})
-
-
-_TYPE_NAMES = {"int": int, "float": float, "bool": bool}
-_FIELD_TYPES: dict[str, type] = {
-    f.name: _TYPE_NAMES[f.type if isinstance(f.type, str) else f.type.__name__]
-    for f in dataclasses.fields(NoiseConfig)
-}
 
 
 def field_docs() -> dict[str, str]:
-    """{field: docstring} read from the string literals under each field of NoiseConfig."""
-    try:
-        source = inspect.getsource(NoiseConfig)
-    except (OSError, TypeError):
-        return {}
-    body = ast.parse(textwrap.dedent(source)).body[0].body
-    return {stmt.target.id: " ".join(nxt.value.value.split())
-            for stmt, nxt in zip(body, body[1:])
-            if isinstance(stmt, ast.AnnAssign) and isinstance(nxt, ast.Expr)
-            and isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str)}
+    """{field: docstring} of NoiseConfig."""
+    return NoiseConfig.field_docs()
 
 
 PRESETS: dict[str, NoiseConfig] = {

@@ -19,9 +19,87 @@ from typing import Any
 from chaos_mj.errors import UserError
 
 
+class ConfigFields:
+    """Checks, dict conversion and field docs for a frozen dataclass of int, float and bool
+    fields, each documented by a string literal right under it. A subclass sets LABEL (how
+    messages name it) and calls `check_fields` / `check_ranges` from its `validate`."""
+
+    LABEL = "config"
+
+    @classmethod
+    def field_types(cls) -> dict[str, type]:
+        """Field name -> python type, read from the annotations (strings under
+        `from __future__ import annotations`)."""
+        return {f.name: _TYPE_NAMES[f.type if isinstance(f.type, str) else f.type.__name__]
+                for f in dataclasses.fields(cls)}
+
+    def check_fields(self) -> None:
+        """UserError unless every field has its type, and every float is finite."""
+        for name, kind in self.field_types().items():
+            value = _check_type(name, getattr(self, name), kind)
+            if kind is float and not math.isfinite(value):
+                raise UserError(f"{name} must be a finite number, got {value}")
+
+    def check_ranges(self, positive_ints=(), non_negative=(), unit_interval=()) -> None:
+        for name in positive_ints:
+            if getattr(self, name) < 1:
+                raise UserError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        for name in non_negative:
+            if getattr(self, name) < 0.0:
+                raise UserError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in unit_interval:
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise UserError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain {field: value} mapping (JSON/TOML friendly)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]):
+        """Build and validate a config from a mapping; missing fields keep their defaults.
+
+        Refuses unknown fields (the message lists the valid ones) and ill-typed values:
+        an int is fine for a float field; a str is not; a bool is not an int or a float.
+        """
+        if not isinstance(d, dict):
+            raise UserError(f"{cls.LABEL} must be a mapping of fields, got {type(d).__name__}")
+        types = cls.field_types()
+        unknown = sorted(set(d) - set(types))
+        if unknown:
+            raise UserError(
+                f"unknown {cls.LABEL} field(s): {', '.join(map(str, unknown))}; "
+                f"valid fields: {', '.join(types)}"
+            )
+        values = {name: _check_type(name, v, types[name]) for name, v in d.items()}
+        return cls(**values).validate()
+
+    def replace(self, **overrides: Any):
+        """A copy with some fields changed (same checks as `from_dict`)."""
+        return type(self).from_dict({**self.to_dict(), **overrides})
+
+    @classmethod
+    def field_docs(cls) -> dict[str, str]:
+        """{field: docstring} read from the string literals under each field."""
+        try:
+            source = inspect.getsource(cls)
+        except (OSError, TypeError):  # no source shipped (e.g. a frozen app)
+            return {}
+        body = ast.parse(textwrap.dedent(source)).body[0].body
+        return {stmt.target.id: " ".join(nxt.value.value.split())
+                for stmt, nxt in zip(body, body[1:])
+                if isinstance(stmt, ast.AnnAssign) and isinstance(nxt, ast.Expr)
+                and isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str)}
+
+
+_TYPE_NAMES = {"int": int, "float": float, "bool": bool}
+
+
 @dataclasses.dataclass(frozen=True)
-class AgentConfig:
+class AgentConfig(ConfigFields):
     """Hyper-parameters of the chaotic actor (ChNN) and its layered critic."""
+
+    LABEL = "agent config"
 
     # --- actor: chaotic neural network, n_inputs -> n_hidden (recurrent) -> n_outputs ---
     n_hidden: int = 100
@@ -89,68 +167,17 @@ class AgentConfig:
     # ------------------------------------------------------------------
     def validate(self) -> "AgentConfig":
         """Raise `UserError` naming the first bad field; return self so calls can chain."""
-        for f in dataclasses.fields(self):
-            _check_type(f.name, getattr(self, f.name), _FIELD_TYPES[f.name])
-        for name in ("n_hidden", "n_critic_hidden"):
-            if getattr(self, name) < 1:
-                raise UserError(f"{name} must be a positive integer, got {getattr(self, name)}")
-        for name, kind in _FIELD_TYPES.items():
-            value = getattr(self, name)
-            if kind is float and not math.isfinite(value):
-                raise UserError(f"{name} must be a finite number, got {value}")
+        self.check_fields()
+        self.check_ranges(positive_ints=("n_hidden", "n_critic_hidden"))
         if self.tau < 1.0:
             raise UserError(f"tau must be >= 1 (1 = no leak), got {self.tau}")
-        for name in (
-            "feedback_weight_scale",
-            "input_weight_scale",
-            "output_weight_scale",
-            "critic_input_weight_scale",
-            "critic_output_weight_scale",
-            "actor_eta",
-            "actor_bias_eta_scale",
-            "critic_eta",
-        ):
-            if getattr(self, name) < 0.0:
-                raise UserError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("gamma", "critic_lambda"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise UserError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
+        self.check_ranges(
+            non_negative=("feedback_weight_scale", "input_weight_scale", "output_weight_scale",
+                          "critic_input_weight_scale", "critic_output_weight_scale",
+                          "actor_eta", "actor_bias_eta_scale", "critic_eta"),
+            unit_interval=("gamma", "critic_lambda"),
+        )
         return self
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain {field: value} mapping (JSON/TOML friendly)."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "AgentConfig":
-        """Build and validate a config from a mapping; missing fields keep their defaults.
-
-        Refuses unknown fields (the message lists the valid ones) and ill-typed values:
-        an int is fine for a float field; a str is not; a bool is not an int or a float.
-        """
-        if not isinstance(d, dict):
-            raise UserError(f"agent config must be a mapping of fields, got {type(d).__name__}")
-        unknown = sorted(set(d) - set(_FIELD_TYPES))
-        if unknown:
-            raise UserError(
-                f"unknown agent config field(s): {', '.join(map(str, unknown))}; "
-                f"valid fields: {', '.join(_FIELD_TYPES)}"
-            )
-        values = {name: _check_type(name, v, _FIELD_TYPES[name]) for name, v in d.items()}
-        return cls(**values).validate()
-
-    def replace(self, **overrides: Any) -> "AgentConfig":
-        """A copy with some fields changed (same checks as `from_dict`)."""
-        return AgentConfig.from_dict({**self.to_dict(), **overrides})
-
-
-# Field name -> python type, read from the annotations (they are strings under
-# `from __future__ import annotations`).
-_TYPE_NAMES = {"int": int, "float": float, "bool": bool}
-_FIELD_TYPES: dict[str, type] = {
-    f.name: _TYPE_NAMES[f.type if isinstance(f.type, str) else f.type.__name__]
-    for f in dataclasses.fields(AgentConfig)
-}
 
 
 def _check_type(name: str, value: Any, kind: type) -> Any:
@@ -172,23 +199,8 @@ def _check_type(name: str, value: Any, kind: type) -> Any:
 
 
 def field_docs() -> dict[str, str]:
-    """{field: docstring} read from the string literals under each field of AgentConfig."""
-    try:
-        source = inspect.getsource(AgentConfig)
-    except (OSError, TypeError):  # no source shipped (e.g. a frozen app)
-        return {}
-    tree = ast.parse(textwrap.dedent(source))
-    body = tree.body[0].body
-    docs = {}
-    for stmt, nxt in zip(body, body[1:]):
-        if (
-            isinstance(stmt, ast.AnnAssign)
-            and isinstance(nxt, ast.Expr)
-            and isinstance(nxt.value, ast.Constant)
-            and isinstance(nxt.value.value, str)
-        ):
-            docs[stmt.target.id] = " ".join(nxt.value.value.split())
-    return docs
+    """{field: docstring} of AgentConfig (e.g. for ``--help`` or the README)."""
+    return AgentConfig.field_docs()
 
 
 PRESETS: dict[str, AgentConfig] = {
