@@ -6,14 +6,15 @@
 
 Target (issue 3): with the default config at least 4 of 5 seeds reach a 100-episode success
 rate >= 0.9 within 5,000 episodes, and the last 100 episodes' mean steps is <= 250.
-Each seed is a normal run directory (resumable, plottable); existing runs are resumed.
+Each seed is a normal run directory (resumable, plottable); existing runs are resumed (their
+wall time sums the sessions that finished: a killed session writes no timing).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import multiprocessing
-import time
 
 import numpy as np
 
@@ -33,14 +34,14 @@ def first_success(reached: np.ndarray, level: float = 0.9, window: int = 100):
 def run_seed(job):
     config, root = job
     run_dir = default_run_dir(config, root)
-    start = time.perf_counter()
     try:
         result = train(config, run_dir, progress=False)
     except Exception as exc:  # report the seed, keep the others going
         if "already holds results" not in str(exc):
             return config.seed, None, f"{type(exc).__name__}: {exc}", 0.0
         result = train(None, run_dir, resume=True, progress=False, episodes=config.episodes)
-    return config.seed, result.metrics, None, time.perf_counter() - start
+    sessions = json.loads((run_dir / "timing.json").read_text())["sessions"]
+    return config.seed, result.metrics, None, sum(s["wall_seconds"] for s in sessions)
 
 
 def main() -> None:
@@ -65,9 +66,9 @@ def main() -> None:
     print(f"agent {args.agent}, preset {args.preset}, overrides {args.agent_options}, "
           f"task options {args.task_options}, {args.episodes} episodes")
     print("| seed | first ep. at 100-ep success >= 0.9 | best 100-ep success | "
-          "last-100 success | last-100 mean steps | wall s |")
+          "last-100 success | last-100 mean steps | wall s (all sessions) |")
     print("|---|---|---|---|---|---|")
-    learned = 0
+    learned = reached_target = short = 0
     for seed, metrics, error, wall in results:
         if error:
             print(f"| {seed} | error: {error} | | | | |")
@@ -77,11 +78,14 @@ def main() -> None:
         first = first_success(reached)
         best = (np.convolve(reached, np.ones(100) / 100, mode="valid").max()
                 if len(reached) >= 100 else reached.mean())
+        reached_target += first is not None
+        short += steps[-100:].mean() <= 250
         learned += first is not None and steps[-100:].mean() <= 250
         print(f"| {seed} | {first if first else 'never'} | {best:.2f} | "
               f"{reached[-100:].mean():.2f} | {steps[-100:].mean():.0f} | {wall:.0f} |")
-    print(f"seeds meeting the target (success >= 0.9 reached and last-100 steps <= 250): "
-          f"{learned} of {len(results)}")
+    n = len(results)
+    print(f"seeds reaching a 100-episode success >= 0.9: {reached_target} of {n}; "
+          f"last-100 mean steps <= 250: {short} of {n}; both (the target): {learned} of {n}")
 
 
 if __name__ == "__main__":
