@@ -19,6 +19,7 @@ import collections
 import dataclasses
 import math
 from pathlib import Path
+from xml.etree import ElementTree
 from typing import NamedTuple
 
 import mujoco as mj
@@ -236,30 +237,28 @@ class Physics(mujoco.Physics):
 
 
 def load_physics(config: ReachAvoidConfig) -> Physics:
-    """The arena with the configured robot, goal and obstacle sizes applied."""
+    """The arena with the configured robot, goal and obstacle sizes compiled in.
+
+    Sizes are written into the scene's MJCF before compiling: the compiled bounding volumes
+    (used by collision and ray casting) would not follow a size changed in a compiled model.
+    """
+    robot = assets.DEFAULT_ROBOT_XML if config.robot_xml is None else Path(config.robot_xml)
+    if not robot.is_file():
+        raise TaskError(f"robot_xml {config.robot_xml!r} is not a file")
+    scene = ElementTree.fromstring(assets.SCENE_XML.read_text())
+    scene.find("include").set("file", robot.name)
+    sizes = {"goal": config.goal_radius, "obstacle": config.obstacle_radius}
+    for geom in scene.iter("geom"):
+        if geom.get("name") in sizes:
+            half_height = geom.get("size").split()[1]
+            geom.set("size", f"{sizes[geom.get('name')]!r} {half_height}")
     try:
-        if config.robot_xml is None:
-            physics = Physics.from_xml_path(str(assets.SCENE_XML))
-        else:
-            robot = Path(config.robot_xml)
-            if not robot.is_file():
-                raise TaskError(f"robot_xml {config.robot_xml!r} is not a file")
-            scene = assets.SCENE_XML.read_text().replace(
-                f'file="{assets.DEFAULT_ROBOT_XML.name}"', f'file="{robot.name}"')
-            physics = Physics.from_xml_string(scene, assets={robot.name: robot.read_bytes()})
-    except TaskError:
-        raise
+        physics = Physics.from_xml_string(ElementTree.tostring(scene, encoding="unicode"),
+                                          assets={robot.name: robot.read_bytes()})
     except Exception as exc:  # MuJoCo's XML errors are ValueErrors with several lines
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise TaskError(f"cannot load the reach_avoid model: {first}") from None
     _check_robot_contract(physics)
-    model = physics.model
-    goal = model.name2id("goal", "geom")
-    obstacle = model.name2id("obstacle", "geom")
-    model.geom_size[goal, 0] = config.goal_radius
-    model.geom_size[obstacle, 0] = config.obstacle_radius
-    for geom in (goal, obstacle):  # bounding radius, used by collision and ray culling
-        model.geom_rbound[geom] = math.hypot(*model.geom_size[geom, :2])
     return physics
 
 

@@ -217,6 +217,30 @@ def test_time_limit_cuts_with_discount_one():
     assert tasks.load("reach_avoid")._step_limit == pytest.approx(999.5)
 
 
+@pytest.mark.parametrize("radius", [0.8, 3.0])
+def test_a_resized_obstacle_stops_the_robot_at_its_new_surface(radius):
+    env = make_env(obstacle_radius=radius)
+    start(env, (-8.0, -3.0), 0.0, obstacle_xy=(0.0, -3.0))
+    drive(env, [0.5, 0.5], 80)
+    x, _ = env.physics.robot_xy()
+    assert -(radius + 0.5) - 0.05 < x < -(radius + 0.5) + 0.01, x
+    assert env.physics.data.qpos[2] < 0.15, "the robot was launched"
+    assert env.task.touching_obstacle
+
+
+def test_resized_goal_and_obstacle_are_seen_at_their_new_size():
+    env = make_env(goal_radius=2.0, obstacle_radius=3.0, goal_position=(0.0, 6.0))
+    for layout in [((0.0, -8.0), 0.3, (6.0, 0.0)), ((-7.0, 7.0), -2.0, (-2.0, -3.0))]:
+        ts = start(env, *layout)
+        p = env.physics
+        origin, heading = p.sensor_position()[:2], p.robot_heading()
+        np.testing.assert_allclose(
+            ts.observation["goal"], analytic_cells(origin, heading, p.goal_xy(), 2.0), atol=1e-6)
+        np.testing.assert_allclose(
+            ts.observation["obstacle"], analytic_cells(origin, heading, p.obstacle_xy(), 3.0),
+            atol=1e-6)
+
+
 def test_options_change_the_model_and_rewards():
     env = make_env(obstacle_radius=2.5, goal_radius=0.5, goal_position=(3.0, -2.0),
                    goal_reward=2.0, obstacle_penalty=-0.5)
