@@ -56,7 +56,8 @@ def test_opposite_commands_turn_in_place():
         env.step(np.array([-0.5, 0.5]))
         headings.append(env.physics.robot_heading())
     turned = np.unwrap(headings)[-1] - headings[0]
-    assert turned > 6.0, f"turned only {turned:.2f} rad counter-clockwise in 20 steps"
+    # README: about 0.43 rad a step, from (vR - vL) / wheelbase = 4 m/s / 0.9 m x 0.1 s
+    assert turned / 19 == pytest.approx(0.43, rel=0.1), f"{turned / 19:.3f} rad a step"
     assert np.hypot(*env.physics.robot_xy()) < 0.1, "moved while turning in place"
     start(env, (0.0, 0.0), 0.0)
     drive(env, [0.5, -0.5], 5)
