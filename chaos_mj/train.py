@@ -260,6 +260,7 @@ def _train_in(run_dir: Path, config: RunConfig, progress: bool, hooks, resume: b
     if resume:
         saved = checkpoint.load(checkpoint.latest(ckpt_dir))
         checkpoint.restore(saved, agent, env)
+        _write_config(run_dir, config, agent)  # records a raised episode target
         episode, env_steps = saved.episode, saved.env_steps
         metrics = read_metrics(run_dir)[:episode] if episode else []
         if len(metrics) != episode:

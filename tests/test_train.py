@@ -59,6 +59,7 @@ def test_resumed_run_matches_an_uninterrupted_one(tmp_path):
     assert len(result.metrics) == 8
     whole = (tmp_path / "whole" / "metrics.csv").read_bytes()
     assert whole == (tmp_path / "parts" / "metrics.csv").read_bytes()
+    assert json.loads((tmp_path / "parts" / "config.json").read_text())["run"]["episodes"] == 8
     # A crash after a checkpoint leaves extra rows; resuming drops and redoes them.
     train(config(episodes=8), tmp_path / "crashed", progress=False)
     (tmp_path / "crashed" / "checkpoints" / "ep000008.npz").unlink()
