@@ -167,6 +167,15 @@ def _write_config(run_dir: Path, config: RunConfig, agent) -> None:
     _atomic_write(run_dir / "config.json", json.dumps(payload, indent=2) + "\n")
 
 
+def _record_episode_target(run_dir: Path, config: RunConfig) -> None:
+    """On resume: write a raised `episodes` into config.json, keeping everything else."""
+    path = run_dir / "config.json"
+    payload = json.loads(path.read_text())
+    if payload["run"].get("episodes") != config.episodes:
+        payload["run"]["episodes"] = config.episodes
+        _atomic_write(path, json.dumps(payload, indent=2) + "\n")
+
+
 def _atomic_write(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
@@ -260,7 +269,7 @@ def _train_in(run_dir: Path, config: RunConfig, progress: bool, hooks, resume: b
     if resume:
         saved = checkpoint.load(checkpoint.latest(ckpt_dir))
         checkpoint.restore(saved, agent, env)
-        _write_config(run_dir, config, agent)  # records a raised episode target
+        _record_episode_target(run_dir, config)
         episode, env_steps = saved.episode, saved.env_steps
         metrics = read_metrics(run_dir)[:episode] if episode else []
         if len(metrics) != episode:
