@@ -89,6 +89,60 @@ class RecurrentActorCritic:
         )  # fmt: skip
 
     # ------------------------------------------------------------------ saving
+    STATE_LABEL = "agent state"
+    """How messages about a bad state dict name it."""
+
+    def _shape_hint(self) -> str:
+        """What a shape mismatch in a state dict depends on (appended to the message)."""
+        return (f"(n_inputs={self.n_inputs}, n_hidden={self.config.n_hidden}, "
+                f"n_outputs={self.n_outputs}, n_critic_hidden={self.config.n_critic_hidden})")
+
+    def _state_arrays(self) -> dict[str, np.ndarray]:
+        """Copies of every array (C order) and cached scalar (0-d), keyed by name."""
+        d = {name: np.array(getattr(self, name), order="C") for name in self.ARRAYS}
+        for name in self.SCALARS:
+            d[name] = np.array(float(getattr(self, name)))
+        return d
+
+    def _checked_state(self, d: dict, extra_keys: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+        """The arrays and scalars of state dict `d` as float arrays, after checking keys
+        (`extra_keys` are further keys the subclass reads itself), shapes and finiteness;
+        UserError on the first problem, before anything in the agent changes."""
+        label = self.STATE_LABEL
+        expected = {**self._array_shapes(), **{name: () for name in self.SCALARS}}
+        missing = sorted((set(expected) | set(extra_keys)) - set(d))
+        unexpected = sorted(set(d) - set(expected) - set(extra_keys))
+        if missing or unexpected:
+            parts = []
+            if missing:
+                parts.append(f"missing key(s) {', '.join(missing)}")
+            if unexpected:
+                parts.append(f"unexpected key(s) {', '.join(map(str, unexpected))}")
+            raise UserError(f"{label}: {'; '.join(parts)}")
+        arrays = {}
+        for name, shape in expected.items():
+            try:
+                a = np.array(d[name], dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise UserError(f"{label}: {name} is not numeric ({exc})") from None
+            if a.shape != shape:
+                raise UserError(f"{label}: {name} has shape {a.shape}, expected {shape} "
+                                f"{self._shape_hint()}")
+            if not np.all(np.isfinite(a)):
+                raise UserError(f"{label}: {name} holds non-finite values (NaN or inf)")
+            arrays[name] = a
+        return arrays
+
+    def _assign_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """Copy checked arrays in place (keeping their layout) and set the shared scalars."""
+        for name in self.ARRAYS:
+            getattr(self, name)[...] = arrays[name]
+        self.value = float(arrays["value"])
+        self.last_td = float(arrays["last_td"])
+        self.last_value = float(arrays["last_value"])
+        self.last_output_change = float(arrays["last_output_change"])
+        self.in_episode = bool(arrays["in_episode"] != 0.0)
+
     def copy(self):
         """Independent deep copy (measure on it without touching the learning run)."""
         return _copy.deepcopy(self)

@@ -24,7 +24,6 @@ import numpy as np
 from chaos_mj import kernels
 from chaos_mj.actor_critic import RecurrentActorCritic
 from chaos_mj.config import AgentConfig
-from chaos_mj.errors import UserError
 
 # Arrays of the agent, by role. Their names are the keys of `state_dict()`.
 _ACTOR_WEIGHTS = ("W_in", "b_in", "W_fb", "W_out", "b_out")
@@ -176,43 +175,9 @@ class ChaoticActorCritic(RecurrentActorCritic):
         """Copies of every array and cached scalar; loading it resumes bit-identically.
 
         The config is not included (save `config.to_dict()` next to it)."""
-        d = {name: np.array(getattr(self, name), order="C") for name in _ARRAYS}
-        for name in _SCALARS:
-            d[name] = np.array(float(getattr(self, name)))
-        return d
+        return self._state_arrays()
 
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
         """Restore from `state_dict()`; keys, shapes and finiteness are checked first, so a bad
         dict raises UserError and leaves the agent unchanged."""
-        expected = {**self._array_shapes(), **{name: () for name in _SCALARS}}
-        missing = sorted(set(expected) - set(d))
-        unexpected = sorted(set(d) - set(expected))
-        if missing or unexpected:
-            parts = []
-            if missing:
-                parts.append(f"missing key(s) {', '.join(missing)}")
-            if unexpected:
-                parts.append(f"unexpected key(s) {', '.join(map(str, unexpected))}")
-            raise UserError(f"agent state: {'; '.join(parts)}")
-        arrays = {}
-        for name, shape in expected.items():
-            try:
-                a = np.array(d[name], dtype=np.float64)
-            except (TypeError, ValueError) as exc:
-                raise UserError(f"agent state: {name} is not numeric ({exc})") from None
-            if a.shape != shape:
-                raise UserError(
-                    f"agent state: {name} has shape {a.shape}, expected {shape} "
-                    f"(n_inputs={self.n_inputs}, n_hidden={self.config.n_hidden}, "
-                    f"n_outputs={self.n_outputs}, n_critic_hidden={self.config.n_critic_hidden})"
-                )
-            if not np.all(np.isfinite(a)):
-                raise UserError(f"agent state: {name} holds non-finite values (NaN or inf)")
-            arrays[name] = a
-        for name in _ARRAYS:
-            getattr(self, name)[...] = arrays[name]  # in place: keep contiguous float64 arrays
-        self.value = float(arrays["value"])
-        self.last_td = float(arrays["last_td"])
-        self.last_value = float(arrays["last_value"])
-        self.last_output_change = float(arrays["last_output_change"])
-        self.in_episode = bool(arrays["in_episode"] != 0.0)
+        self._assign_state(self._checked_state(d))

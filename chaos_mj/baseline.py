@@ -460,50 +460,28 @@ class NoiseActorCritic(RecurrentActorCritic):
         return self.action.copy()
 
     # ------------------------------------------------------------------ saving
+    STATE_LABEL = "noise agent state"
+
+    def _shape_hint(self) -> str:
+        return "(check n_hidden, n_critic_hidden, bptt_steps)"
+
     def state_dict(self) -> dict[str, np.ndarray]:
         """Copies of every array, cached scalar and the noise generator's state; loading it
         resumes bit-identically. The config is not included."""
-        d = {name: np.array(getattr(self, name), order="C") for name in _ARRAYS}
-        for name in _SCALARS:
-            d[name] = np.array(float(getattr(self, name)))
+        d = self._state_arrays()
         d[_RNG_KEY] = _encode_rng_state(self._rng.bit_generator.state)
         return d
 
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
         """Restore from `state_dict()`; everything is checked first, so a bad dict raises
         UserError and leaves the agent unchanged."""
-        expected = {**self._array_shapes(), **{name: () for name in _SCALARS}}
-        missing = sorted((set(expected) | {_RNG_KEY}) - set(d))
-        unexpected = sorted(set(d) - set(expected) - {_RNG_KEY})
-        if missing or unexpected:
-            parts = [f"missing key(s) {', '.join(missing)}"] if missing else []
-            if unexpected:
-                parts.append(f"unexpected key(s) {', '.join(map(str, unexpected))}")
-            raise UserError(f"noise agent state: {'; '.join(parts)}")
-        arrays = {}
-        for name, shape in expected.items():
-            try:
-                a = np.array(d[name], dtype=np.float64)
-            except (TypeError, ValueError) as exc:
-                raise UserError(f"noise agent state: {name} is not numeric ({exc})") from None
-            if a.shape != shape:
-                raise UserError(f"noise agent state: {name} has shape {a.shape}, expected "
-                                f"{shape} (check n_hidden, n_critic_hidden, bptt_steps)")
-            if not np.all(np.isfinite(a)):
-                raise UserError(f"noise agent state: {name} holds non-finite values")
-            arrays[name] = a
+        arrays = self._checked_state(d, extra_keys=(_RNG_KEY,))
         n_past = arrays["n_past"]
         if n_past != int(n_past) or not 0 <= n_past <= self.config.bptt_steps:
             raise UserError(f"noise agent state: n_past {float(n_past)} is not in "
                             f"0..{self.config.bptt_steps}")
         rng_state = _decode_rng_state(d[_RNG_KEY])
-        for name in _ARRAYS:
-            getattr(self, name)[...] = arrays[name]
-        self.value = float(arrays["value"])
-        self.last_td = float(arrays["last_td"])
-        self.last_value = float(arrays["last_value"])
-        self.last_output_change = float(arrays["last_output_change"])
-        self.in_episode = bool(arrays["in_episode"] != 0.0)
+        self._assign_state(arrays)
         self.n_past = int(n_past)
         self._rng.bit_generator.state = rng_state
 
