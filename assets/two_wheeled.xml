@@ -26,7 +26,12 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
       </default>
       <default class="wheel">
         <joint type="hinge" axis="0 1 0" damping="0.01" armature="0.001"/>
-        <geom type="cylinder" size="0.1 0.025" euler="1.5707963 0 0" mass="0.2" group="3"/>
+        <!-- Tyre grip 2 and torque 0.8 N m: the traction limit (about 2 x 12 N per wheel) exceeds
+             the drive force (8 N), so a wheel never spins on the floor. With grip 1 and 1.5 N m
+             the wheels skidded under hard acceleration and the robot yawed by up to 0.3 rad on
+             equal wheel commands. -->
+        <geom type="cylinder" size="0.1 0.025" euler="1.5707963 0 0" mass="0.2" group="3"
+              friction="2 0.005 0.0001"/>
         <default class="wheel_visual">
           <geom group="2" contype="0" conaffinity="0" mass="0" rgba="0.1 0.1 0.1 1"/>
         </default>
@@ -37,7 +42,7 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
       </default>
       <!-- Wheel speed in rad/s: 20 rad/s x 0.1 m wheel radius = 2 m/s top speed. -->
       <general dyntype="none" gaintype="fixed" biastype="affine" gainprm="1.0" biasprm="0 0 -1.0"
-               ctrlrange="-20 20" forcelimited="true" forcerange="-1.5 1.5"/>
+               ctrlrange="-20 20" forcelimited="true" forcerange="-0.8 0.8"/>
     </default>
   </default>
 
@@ -69,9 +74,9 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
 
   <actuator>
     <velocity name="left" joint="left_wheel" class="two_wheeled" kv="1.0" ctrlrange="-20 20"
-              forcelimited="true" forcerange="-1.5 1.5"/>
+              forcelimited="true" forcerange="-0.8 0.8"/>
     <velocity name="right" joint="right_wheel" class="two_wheeled" kv="1.0" ctrlrange="-20 20"
-              forcelimited="true" forcerange="-1.5 1.5"/>
+              forcelimited="true" forcerange="-0.8 0.8"/>
   </actuator>
 
   <keyframe>

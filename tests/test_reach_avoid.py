@@ -48,6 +48,20 @@ def test_equal_commands_drive_straight():
     assert abs(y + 3.0) < 0.05, f"lateral drift {y + 3.0:.4f} m"
 
 
+@pytest.mark.parametrize("heading", [0.3, 2.0, -2.5])
+def test_hard_acceleration_and_reversal_do_not_skid_the_robot_round(heading):
+    # Full forward, full reverse, forward again: the wheels must keep their grip. With
+    # tyre grip 1 and 1.5 N m they spun on the floor and the robot yawed by up to 0.3 rad.
+    env = make_env()
+    start(env, (0.0, -4.0), heading, obstacle_xy=FAR_AWAY)
+    headings = [env.physics.robot_heading()]
+    for command in [0.5] * 10 + [-0.5] * 10 + [0.5] * 10 + [0.0] * 5:
+        env.step(np.array([command, command]))
+        headings.append(env.physics.robot_heading())
+    yaw = np.abs(np.diff(np.unwrap(headings))).sum()
+    assert yaw < 0.02, f"equal wheel commands yawed the robot by {yaw:.3f} rad in all"
+
+
 def test_opposite_commands_turn_in_place():
     env = make_env()
     start(env, (0.0, 0.0), 0.0)
