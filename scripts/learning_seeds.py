@@ -2,12 +2,14 @@
 
     python scripts/learning_seeds.py [--seeds 0 1 2 3 4] [--episodes 5000] [--preset default]
                                      [--set FIELD=VALUE ...] [--task-option NAME=VALUE ...]
-                                     [--runs-root runs/seeds] [--workers 2]
+                                     [--runs-root runs/seeds] [--workers 2] [--window N]
 
 Target (issue 3): with the default config at least 4 of 5 seeds reach a 100-episode success
 rate >= 0.9 within 5,000 episodes, and the last 100 episodes' mean steps is <= 250.
 Each seed is a normal run directory (resumable, plottable); existing runs are resumed (their
-wall time sums the sessions that finished: a killed session writes no timing).
+wall time sums the sessions that finished: a killed session writes no timing), so running it
+again on finished runs only reprints the table. --window N adds the success rate and mean
+steps over the last N episodes (steadier than the last 100 when comparing settings).
 """
 
 from __future__ import annotations
@@ -54,7 +56,11 @@ def main() -> None:
     parser.add_argument("--task-option", dest="task_options", action="append", default=[])
     parser.add_argument("--runs-root", default="runs/seeds")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--window", type=int, default=None,
+                        help="also print success and mean steps over the last N episodes")
     args = parser.parse_args()
+    if args.window is not None and args.window < 1:
+        parser.error("--window must be a positive number of episodes")
 
     jobs = [(RunConfig(agent=args.agent, preset=args.preset, seed=seed, episodes=args.episodes,
                        agent_options=parse_assignments(args.agent_options, "--set"),
@@ -65,13 +71,14 @@ def main() -> None:
 
     print(f"agent {args.agent}, preset {args.preset}, overrides {args.agent_options}, "
           f"task options {args.task_options}, {args.episodes} episodes")
+    extra = f" last-{args.window} success / mean steps |" if args.window else ""
     print("| seed | first ep. at 100-ep success >= 0.9 | best 100-ep success | "
-          "last-100 success | last-100 mean steps | wall s (all sessions) |")
-    print("|---|---|---|---|---|---|")
+          "last-100 success | last-100 mean steps | wall s (all sessions) |" + extra)
+    print("|---|---|---|---|---|---|" + ("---|" if extra else ""))
     learned = reached_target = short = 0
     for seed, metrics, error, wall in results:
         if error:
-            print(f"| {seed} | error: {error} | | | | |")
+            print(f"| {seed} | error: {error} | | | | |" + (" |" if extra else ""))
             continue
         reached = np.array([m["reached"] for m in metrics], dtype=float)
         steps = np.array([m["steps"] for m in metrics], dtype=float)
@@ -81,8 +88,10 @@ def main() -> None:
         reached_target += first is not None
         short += steps[-100:].mean() <= 250
         learned += first is not None and steps[-100:].mean() <= 250
+        window = (f" {reached[-args.window:].mean():.2f} / {steps[-args.window:].mean():.0f} |"
+                  if extra else "")
         print(f"| {seed} | {first if first else 'never'} | {best:.2f} | "
-              f"{reached[-100:].mean():.2f} | {steps[-100:].mean():.0f} | {wall:.0f} |")
+              f"{reached[-100:].mean():.2f} | {steps[-100:].mean():.0f} | {wall:.0f} |" + window)
     n = len(results)
     print(f"seeds reaching a 100-episode success >= 0.9: {reached_target} of {n}; "
           f"last-100 mean steps <= 250: {short} of {n}; both (the target): {learned} of {n}")

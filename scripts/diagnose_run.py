@@ -1,0 +1,114 @@
+"""Why does a run's policy get better or worse? Roll each checkpoint out and print diagnostics.
+
+    python scripts/diagnose_run.py RUN_DIR [--episodes 20] [--every 1] [--seed 12345]
+
+For every checkpoint of RUN_DIR (or every n-th with --every), a copy of the learner acts
+(learn=False, so nothing is trained) for the same --episodes random layouts of the run's
+task (generator seeded by --seed, so all checkpoints face the same layouts), and the table
+gives, per checkpoint:
+
+- success and mean steps of those episodes;
+- the critic's calibration: the mean of V(s_t) over all steps against the mean of the
+  discounted return actually received, G_t = goal_reward * gamma^(T - t) (the penalty is left
+  out), and their correlation. A critic whose mean is far off gives every step of every
+  episode a TD error of about (gamma - 1) * bias, which the actor learns from like any other;
+- the command against the motion: mean |forward command| ((o_left + o_right) / 2, 0.5 = full
+  speed) against the robot's mean speed as a fraction of its top speed, and the fraction of
+  steps the robot's chassis is within 0.1 of a wall while it is commanded to move (|forward|
+  > 0.2) but moves slower than 0.25 m/s: pinned against the wall (the robot sees no walls);
+- mean |output change| per step (the exploration the chaos still makes).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from chaos_mj import checkpoint
+from chaos_mj.errors import UserError
+from chaos_mj.rollout import observation_vector, run_episode
+from chaos_mj.train import load_agent, make_env
+from tasks.reach_avoid import FIELD_HALF_SIZE
+
+TOP_SPEED = 2.0  # m/s at a full command (README: 20 rad/s x 0.1 m wheels)
+
+
+def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
+    loaded = load_agent(checkpoint_path)
+    agent, config = loaded.agent, loaded.run_config
+    env = make_env(config)
+    env.task.random.seed(seed)  # the same layouts for every checkpoint
+    gamma = agent.config.gamma
+    reward = float(env.task.config.goal_reward)
+    values, returns, forward, speed, pinned, changes = [], [], [], [], [], []
+    reached = steps = 0
+    for _ in range(episodes):
+        episode_values = []
+
+        def record(env_, ts, action):
+            episode_values.append(agent.critic_value(observation_vector(ts.observation)))
+            if action is None:
+                return
+            physics = env_.physics
+            fwd = float(action[0] + action[1]) / 2
+            v = float(np.hypot(*physics.named.data.qvel["root"][:2]))
+            at_wall = np.max(np.abs(physics.robot_xy())) > FIELD_HALF_SIZE - physics.robot_radius() - 0.1
+            forward.append(abs(fwd))
+            speed.append(v / TOP_SPEED)
+            pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < 0.25))
+
+        stats = run_episode(env, agent, learn=False, on_step=record)
+        reached += stats.reached
+        steps += stats.steps
+        changes.append(stats.mean_output_change)
+        n = stats.steps  # values of s_0 .. s_{n-1}; s_n is terminal or the cut
+        v = np.array(episode_values[:n])
+        g = reward * gamma ** (n - 1 - np.arange(n)) if stats.reached else np.zeros(n)
+        values.append(v)
+        returns.append(g)
+    v, g = np.concatenate(values), np.concatenate(returns)
+    return {
+        "episode": loaded.episode,
+        "success": reached / episodes,
+        "steps": steps / episodes,
+        "mean_V": float(v.mean()),
+        "mean_G": float(g.mean()),
+        "corr": float(np.corrcoef(v, g)[0, 1]) if g.std() > 0 else None,  # no goal reached
+        "command": float(np.mean(forward)),
+        "speed": float(np.mean(speed)),
+        "pinned": float(np.mean(pinned)),
+        "output_change": float(np.mean(changes)),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--every", type=int, default=1, help="diagnose every n-th checkpoint")
+    parser.add_argument("--seed", type=int, default=12345, help="seed of the layouts")
+    args = parser.parse_args()
+    if args.episodes < 1 or args.every < 1:
+        parser.error("--episodes and --every must be positive")
+    saved = checkpoint.episodes_saved(args.run_dir / "checkpoints")
+    if not saved:
+        parser.error(f"no checkpoints in {args.run_dir / 'checkpoints'}")
+    print(f"{args.run_dir}: {args.episodes} layouts per checkpoint (seed {args.seed}), learn=False")
+    print("| episode | success | steps | mean V | mean G | corr(V, G) | mean abs forward command "
+          "| speed / top | pinned at wall | output change |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for episode in saved[::args.every]:
+        path = args.run_dir / "checkpoints" / f"ep{episode:06d}.npz"
+        try:
+            r = diagnose(path, args.episodes, args.seed)
+        except UserError as exc:
+            parser.exit(2, f"diagnose_run.py: error: {exc}\n")
+        print(f"| {r['episode']} | {r['success']:.2f} | {r['steps']:.0f} | {r['mean_V']:+.3f} | "
+              f"{r['mean_G']:.3f} | {'n/a' if r['corr'] is None else format(r['corr'], '.2f')} | {r['command']:.2f} | {r['speed']:.2f} | "
+              f"{r['pinned']:.2f} | {r['output_change']:.3f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,54 @@
+"""scripts/diagnose_run.py: per-checkpoint rollouts that change nothing and repeat exactly."""
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+from chaos_mj.train import RunConfig, train
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "diagnose_run.py"
+
+
+def load_script():
+    spec = importlib.util.spec_from_file_location("diagnose_run", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def short_run(tmp_path):
+    config = RunConfig(task_options={"time_limit_steps": 80}, seed=5, episodes=4,
+                       checkpoint_every=2)
+    run_dir = tmp_path / "run"
+    train(config, run_dir, progress=False)
+    return run_dir
+
+
+def test_diagnosis_repeats_exactly_and_leaves_the_checkpoint_alone(tmp_path):
+    run_dir = short_run(tmp_path)
+    path = run_dir / "checkpoints" / "ep000004.npz"
+    saved = path.read_bytes()
+    diagnose = load_script().diagnose
+    first = diagnose(path, episodes=3, seed=7)
+    assert first == diagnose(path, episodes=3, seed=7)
+    assert path.read_bytes() == saved
+    assert first["episode"] == 4 and 0.0 <= first["success"] <= 1.0
+    assert 1 <= first["steps"] <= 80
+    assert 0.0 <= first["pinned"] <= 1.0 and 0.0 < first["output_change"] < 1.0
+    assert 0.0 <= first["command"] <= 0.5 and first["speed"] >= 0.0
+    assert first != diagnose(path, episodes=3, seed=8), "the layout seed is ignored"
+
+
+def test_the_table_has_a_row_per_checkpoint_and_bad_input_is_one_line(tmp_path):
+    run_dir = short_run(tmp_path)
+    result = subprocess.run([sys.executable, str(SCRIPT), str(run_dir), "--episodes", "2"],
+                            capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = [line for line in result.stdout.splitlines() if line.startswith("| ")]
+    assert [row.split("|")[1].strip() for row in rows[1:]] == ["0", "2", "4"]
+    result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path / "missing")],
+                            capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines()[-1].startswith("diagnose_run.py: error: no checkpoints")
