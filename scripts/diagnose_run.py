@@ -54,7 +54,8 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
             physics = env_.physics
             fwd = float(action[0] + action[1]) / 2
             v = float(np.hypot(*physics.named.data.qvel["root"][:2]))
-            at_wall = np.max(np.abs(physics.robot_xy())) > FIELD_HALF_SIZE - physics.robot_radius() - 0.1
+            wall_gap = FIELD_HALF_SIZE - physics.robot_radius() - np.max(np.abs(physics.robot_xy()))
+            at_wall = wall_gap < 0.1
             forward.append(abs(fwd))
             speed.append(v / TOP_SPEED)
             pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < 0.25))
