@@ -41,6 +41,46 @@ class RecurrentActorCritic:
             raise ValueError(f"observation must have shape ({self.n_inputs},), got {s.shape}")
         return s
 
+    def _kernel_arrays(self) -> tuple[np.ndarray, ...]:
+        """The learner's arrays in the order its kernels take them (the order of ARRAYS)."""
+        return tuple(getattr(self, name) for name in self.ARRAYS)
+
+    # ------------------------------------------------------------------ episode bookkeeping
+    EPISODE_BUFFERS: tuple[str, ...] = ()
+    """Arrays zeroed at every episode start (traces, eligibilities, past-step buffers)."""
+
+    def _reset_for_episode(self) -> None:
+        """Zero EPISODE_BUFFERS, and the hidden state too if `reset_hidden_each_episode`
+        (u = 0 gives x = f(0) = 0; previous outputs 0 too)."""
+        for name in self.EPISODE_BUFFERS:
+            getattr(self, name).fill(0.0)
+        if self.config.reset_hidden_each_episode:
+            for name in ("u", "x", "o"):
+                getattr(self, name).fill(0.0)
+
+    def _episode_begun(self, value: float, change: float) -> None:
+        """Record the first step of an episode: V(obs0) cached, no TD yet."""
+        self.value = self.last_value = value
+        self.last_output_change = change
+        self.last_td = 0.0
+        self.in_episode = True
+
+    def _check_in_episode(self) -> None:
+        if not self.in_episode:
+            raise RuntimeError("observe() called outside an episode: call begin_episode() first")
+
+    def _observed(self, td: float, last: bool, value_next: float, new_value: float,
+                  change: float) -> bool:
+        """Record one observe step; False if it ended the episode (no action follows)."""
+        self.last_td = td
+        if last:
+            self.last_value = value_next
+            self.in_episode = False
+            return False
+        self.value = self.last_value = new_value
+        self.last_output_change = change
+        return True
+
     # ------------------------------------------------------------------ read-outs
     @property
     def hidden(self) -> np.ndarray:

@@ -48,6 +48,7 @@ class ChaoticActorCritic(RecurrentActorCritic):
 
     ARRAYS = _ARRAYS
     SCALARS = _SCALARS
+    EPISODE_BUFFERS = _ACTOR_TRACES + _CRITIC_ELIGIBILITY
 
     def __init__(self, config: AgentConfig, n_inputs: int, n_outputs: int, seed: int):
         config.validate()
@@ -116,16 +117,9 @@ class ChaoticActorCritic(RecurrentActorCritic):
         """Start an episode on obs0: reset traces and critic eligibility (and the hidden state
         if `reset_hidden_each_episode`), act on obs0, cache V(obs0). Returns the action."""
         s = self._as_observation(obs)
-        for name in _ACTOR_TRACES + _CRITIC_ELIGIBILITY:
-            getattr(self, name).fill(0.0)
-        if self.config.reset_hidden_each_episode:
-            for name in _ACTOR_STATE:  # u = 0 gives x = f(0) = 0; previous outputs 0 too
-                getattr(self, name).fill(0.0)
+        self._reset_for_episode()
         value, change = kernels.act_and_evaluate(*self._kernel_arrays(), *self._act_params(), s)
-        self.value = self.last_value = value
-        self.last_output_change = change
-        self.last_td = 0.0
-        self.in_episode = True
+        self._episode_begun(value, change)
         return self.o.copy()
 
     def observe(self, reward: float, obs, discount: float, last: bool, learn: bool = True):
@@ -137,8 +131,7 @@ class ChaoticActorCritic(RecurrentActorCritic):
            if last: end the episode and return None.
         discount: 0 at a true terminal (goal), 1 otherwise (a time-limit cut still bootstraps).
         """
-        if not self.in_episode:
-            raise RuntimeError("observe() called outside an episode: call begin_episode() first")
+        self._check_in_episode()
         s = self._as_observation(obs)
         td, value_next, new_value, change = kernels.observe_step(
             *self._kernel_arrays(),
@@ -154,18 +147,9 @@ class ChaoticActorCritic(RecurrentActorCritic):
             bool(last),
             bool(learn),
         )
-        self.last_td = td
-        if last:
-            self.last_value = value_next
-            self.in_episode = False
+        if not self._observed(td, last, value_next, new_value, change):
             return None
-        self.value = self.last_value = new_value
-        self.last_output_change = change
         return self.o.copy()
-
-    def _kernel_arrays(self) -> tuple[np.ndarray, ...]:
-        # The order of the kernels' array arguments.
-        return tuple(getattr(self, name) for name in _ARRAYS)
 
     def _act_params(self) -> tuple[float, float, float]:
         return self._leak, self._decay, self.config.critic_value_offset

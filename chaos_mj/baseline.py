@@ -329,6 +329,7 @@ class NoiseActorCritic(RecurrentActorCritic):
 
     ARRAYS = _ARRAYS
     SCALARS = _SCALARS
+    EPISODE_BUFFERS = _CRITIC_ELIGIBILITY + ("past_inputs", "past_hidden")
 
     def __init__(self, config: NoiseConfig, n_inputs: int, n_outputs: int, seed: int):
         config.validate()
@@ -393,18 +394,11 @@ class NoiseActorCritic(RecurrentActorCritic):
         """Start an episode on obs0: reset the critic's eligibility and the BPTT window (and
         the hidden state if `reset_hidden_each_episode`), act on obs0. Returns the action."""
         s = self._as_observation(obs)
-        for name in _CRITIC_ELIGIBILITY + ("past_inputs", "past_hidden"):
-            getattr(self, name).fill(0.0)
-        if self.config.reset_hidden_each_episode:
-            for name in ("u", "x", "o"):
-                getattr(self, name).fill(0.0)
+        self._reset_for_episode()
         value, change, self.n_past = act_and_evaluate(
             *self._kernel_arrays(), 0, self._decay, self.config.critic_value_offset, s,
             self._draw_noise())
-        self.value = self.last_value = value
-        self.last_output_change = change
-        self.last_td = 0.0
-        self.in_episode = True
+        self._episode_begun(value, change)
         return self.action.copy()
 
     def observe(self, reward: float, obs, discount: float, last: bool, learn: bool = True):
@@ -415,8 +409,7 @@ class NoiseActorCritic(RecurrentActorCritic):
            w += eta_c * TD * e_critic;
         3) if not last: act on obs (fresh noise) and return the action; else return None.
         """
-        if not self.in_episode:
-            raise RuntimeError("observe() called outside an episode: call begin_episode() first")
+        self._check_in_episode()
         s = self._as_observation(obs)
         cfg = self.config
         noise = self._no_noise if last else self._draw_noise()
@@ -424,20 +417,12 @@ class NoiseActorCritic(RecurrentActorCritic):
             *self._kernel_arrays(), self.n_past, self._decay, cfg.critic_value_offset,
             cfg.actor_eta, cfg.critic_eta, cfg.gamma, cfg.train_feedback,
             self.value, float(reward), s, float(discount), bool(last), bool(learn), noise)
-        self.last_td = td
-        if last:
-            self.last_value = value_next
-            self.in_episode = False
+        if not self._observed(td, last, value_next, new_value, change):
             return None
-        self.value = self.last_value = new_value
-        self.last_output_change = change
         return self.action.copy()
 
     def _draw_noise(self) -> np.ndarray:
         return self._rng.normal(0.0, self.config.noise_sigma, self.n_outputs)
-
-    def _kernel_arrays(self) -> tuple[np.ndarray, ...]:
-        return tuple(getattr(self, name) for name in _ARRAYS)
 
     def exploration_gradient(self) -> dict[str, np.ndarray]:
         """d(n . o_t)/dW of the last action (n = its noise), at the current weights,
