@@ -139,6 +139,7 @@ class ChaoticActorCritic(RecurrentActorCritic):
             self.config.actor_eta,
             self.config.actor_bias_eta_scale,
             self.config.critic_eta,
+            self.config.critic_bias_eta_scale,
             self.config.gamma,
             self.value,
             float(reward),

@@ -296,7 +296,7 @@ def observe_step(
         actor_learn(W_in, b_in, W_fb, W_out, b_out, o, exploration, past_inputs, past_hidden,
                     n_past, actor_eta * td, train_feedback)
         kernels.critic_learn(Wc_in, bc_in, wc_out, bc_out, e_W_in, e_b_in, e_w_out, e_b_out,
-                             critic_eta * td)
+                             critic_eta * td, critic_eta * td)
     if last:
         return td, value_next, value_next, 0.0, n_past
     new_value, change, n_past = act_and_evaluate(

@@ -148,6 +148,13 @@ class AgentConfig(ConfigFields):
     Default 0.1 (with TD(0.9) eligibility, 0.3 made the critic's output weights blow up on
     this task's ray cells); paper form 0.3."""
 
+    critic_bias_eta_scale: float = 1.0
+    """Multiplies critic_eta for the critic's output bias b_out (0 freezes it at 0).
+    [choice] 1 trains it like every other critic weight. Its feature is always 1, so under
+    TD(lambda) its eligibility grows to 1 / (1 - gamma * lambda) (7.9 at the defaults) and a
+    goal step's TD error lifts V everywhere by about critic_eta * 7.9 * TD; 0.1 brings that
+    step back to a one-step critic's (README "Learning results")."""
+
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
     0 is plain one-step back-propagation toward r + gamma V(s'). Default 0.9; paper form 0."""
@@ -174,7 +181,8 @@ class AgentConfig(ConfigFields):
         self.check_ranges(
             non_negative=("feedback_weight_scale", "input_weight_scale", "output_weight_scale",
                           "critic_input_weight_scale", "critic_output_weight_scale",
-                          "actor_eta", "actor_bias_eta_scale", "critic_eta"),
+                          "actor_eta", "actor_bias_eta_scale", "critic_eta",
+                          "critic_bias_eta_scale"),
             unit_interval=("gamma", "critic_lambda"),
         )
         return self

@@ -215,12 +215,13 @@ def accumulate_critic_gradient(decay, wc_out, h, s, e_W_in, e_b_in, e_w_out, e_b
 
 
 @njit(cache=True)
-def critic_learn(Wc_in, bc_in, wc_out, bc_out, e_W_in, e_b_in, e_w_out, e_b_out, rate):
-    """Critic update along its eligibility:  w += rate * e,  rate = eta_critic * TD_t."""
+def critic_learn(Wc_in, bc_in, wc_out, bc_out, e_W_in, e_b_in, e_w_out, e_b_out, rate, bias_rate):
+    """Critic update along its eligibility:  w += rate * e,  rate = eta_critic * TD_t, except
+    the output bias:  bc_out += bias_rate * e_b_out,  bias_rate = rate * critic_bias_eta_scale."""
     add_scaled_matrix(Wc_in, e_W_in, rate)
     add_scaled_vector(bc_in, e_b_in, rate)
     add_scaled_vector(wc_out, e_w_out, rate)
-    add_scaled_vector(bc_out, e_b_out, rate)
+    add_scaled_vector(bc_out, e_b_out, bias_rate)
 
 
 # ----------------------------------------------------------------------------- fused steps
@@ -249,15 +250,15 @@ def act_and_evaluate(
 def observe_step(
     W_in, b_in, W_fb, W_out, b_out, C_in, c_b_in, C_out, c_b_out, u, x, o,
     Wc_in, bc_in, wc_out, bc_out, e_W_in, e_b_in, e_w_out, e_b_out,
-    leak, decay, offset, actor_eta, actor_bias_eta_scale, critic_eta, gamma,
-    value, reward, s_next, discount, last, learn,
+    leak, decay, offset, actor_eta, actor_bias_eta_scale, critic_eta, critic_bias_eta_scale,
+    gamma, value, reward, s_next, discount, last, learn,
 ):  # fmt: skip
     """One learner step after the environment answered: TD, learn, then act on s_{t+1}.
 
         1) TD_t = r_{t+1} + gamma * discount * V(s_{t+1}) - V(s_t)   (current critic weights;
            `value` is the cached V(s_t))
         2) if learn:  W += eta_actor TD_t C_t  (actor; biases at eta_actor * bias scale),
-                      w += eta_critic TD_t e_t  (critic)
+                      w += eta_critic TD_t e_t  (critic; output bias at eta_critic * its scale)
         3) if not last:  act on s_{t+1} (new hidden state, outputs, traces) and compute
            V(s_{t+1}) and its gradient with the updated critic, for the next TD.
 
@@ -270,9 +271,8 @@ def observe_step(
     if learn:
         actor_learn(W_in, b_in, W_out, b_out, C_in, c_b_in, C_out, c_b_out, actor_eta * td,
                     actor_eta * actor_bias_eta_scale * td)
-        critic_learn(
-            Wc_in, bc_in, wc_out, bc_out, e_W_in, e_b_in, e_w_out, e_b_out, critic_eta * td
-        )
+        critic_learn(Wc_in, bc_in, wc_out, bc_out, e_W_in, e_b_in, e_w_out, e_b_out,
+                     critic_eta * td, critic_eta * critic_bias_eta_scale * td)
     if last:
         return td, value_next, value_next, 0.0
     new_value, output_change = act_and_evaluate(

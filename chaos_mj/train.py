@@ -287,7 +287,7 @@ def _train_in(run_dir: Path, config: RunConfig, progress: bool, hooks, resume: b
     metrics_file.write(",".join(METRIC_COLUMNS) + "\n")
     metrics_file.writelines(_metric_line(row) for row in metrics)
     bar = _progress_bar(progress, config.episodes, episode, metrics)
-    start = time.perf_counter()
+    clock = _SessionClock(run_dir / "timing.json", resume)
     stopped = "done"
     # State at the start of the running episode: saved if the user interrupts mid-episode.
     boundary = checkpoint.snapshot(agent, env, episode, env_steps)
@@ -312,6 +312,7 @@ def _train_in(run_dir: Path, config: RunConfig, progress: bool, hooks, resume: b
             if episode % config.checkpoint_every == 0 or episode == config.episodes:
                 metrics_file.flush()
                 checkpoint.save(ckpt_dir, agent, env, episode=episode, env_steps=env_steps)
+                clock.record(metrics)  # a session killed later keeps its time up to here
             boundary = checkpoint.snapshot(agent, env, episode, env_steps)
             if bar is not None:
                 bar.update(1)
@@ -327,8 +328,7 @@ def _train_in(run_dir: Path, config: RunConfig, progress: bool, hooks, resume: b
             bar.close()
     if stopped == "max_env_steps":  # keep the final state too
         checkpoint.save(ckpt_dir, agent, env, episode=episode, env_steps=env_steps)
-    wall = time.perf_counter() - start
-    _write_timing(run_dir, wall, metrics, resume)
+    wall = clock.record(metrics)
     from chaos_mj import plots
 
     plots.learning_curve(metrics, run_dir / "learning_curve.png", title=config.run_name())
@@ -348,18 +348,29 @@ def _diverged(run_dir: Path, episode: int, what: str) -> UserError:
                      f"checkpoint {last} is kept (lower actor_eta or critic_eta and start again)")
 
 
-def _write_timing(run_dir: Path, wall: float, metrics: list[dict], resumed: bool) -> None:
-    path = run_dir / "timing.json"
-    sessions = []
-    if resumed and path.is_file():
-        try:
-            sessions = json.loads(path.read_text()).get("sessions", [])
-        except json.JSONDecodeError:
-            sessions = []
-    steps = metrics[-1]["env_steps"] if metrics else 0
-    sessions.append({"wall_seconds": round(wall, 3), "episodes_total": len(metrics),
-                     "env_steps_total": steps})
-    _atomic_write(path, json.dumps({"sessions": sessions}, indent=2) + "\n")
+class _SessionClock:
+    """Wall time of this training session, kept in timing.json after the earlier sessions'.
+
+    `record` rewrites the file with this session's time so far (at every checkpoint and at
+    the end), so a session that is killed keeps its time up to its last checkpoint, the point
+    a resume continues from. Returns the seconds elapsed."""
+
+    def __init__(self, path: Path, resumed: bool):
+        self.path, self.start, self.earlier = path, time.perf_counter(), []
+        if resumed and path.is_file():
+            try:
+                self.earlier = json.loads(path.read_text()).get("sessions", [])
+            except json.JSONDecodeError:
+                self.earlier = []
+
+    def record(self, metrics: list[dict]) -> float:
+        wall = time.perf_counter() - self.start
+        steps = metrics[-1]["env_steps"] if metrics else 0
+        session = {"wall_seconds": round(wall, 3), "episodes_total": len(metrics),
+                   "env_steps_total": steps}
+        text = json.dumps({"sessions": self.earlier + [session]}, indent=2) + "\n"
+        _atomic_write(self.path, text)
+        return wall
 
 
 # ---------------------------------------------------------------------------- progress

@@ -13,10 +13,13 @@ gives, per checkpoint:
   out), and their correlation. A critic whose mean is far off gives every step of every
   episode a TD error of about (gamma - 1) * bias, which the actor learns from like any other;
 - the command against the motion: mean |forward command| ((o_left + o_right) / 2, 0.5 = full
-  speed) against the robot's mean speed as a fraction of its top speed, and the fraction of
-  steps the robot's chassis is within 0.1 of a wall while it is commanded to move (|forward|
-  > 0.2) but moves slower than 0.25 m/s: pinned against the wall (the robot sees no walls);
-- mean |output change| per step (the exploration the chaos still makes).
+  speed) and mean |turn command| ((o_right - o_left) / 2) against the robot's mean speed as a
+  fraction of its top speed, and the fraction of steps the robot's chassis is within 0.1 of
+  a wall while it is commanded to move (|forward| > 0.2) but moves slower than 0.25 m/s:
+  pinned against the wall (the robot sees no walls);
+- mean |output change| per step (the exploration the chaos still makes);
+- the actor's output biases b_out (left / right) at the checkpoint: a bias drives the robot
+  whatever it sees (the same sign on both wheels forward or back, opposite signs round).
 """
 
 from __future__ import annotations
@@ -38,11 +41,12 @@ TOP_SPEED = 2.0  # m/s at a full command (README: 20 rad/s x 0.1 m wheels)
 def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
     loaded = load_agent(checkpoint_path)
     agent, config = loaded.agent, loaded.run_config
+    output_biases = [float(b) for b in agent.b_out]  # before the rollout (learn=False anyway)
     env = make_env(config)
     env.task.random.seed(seed)  # the same layouts for every checkpoint
     gamma = agent.config.gamma
     reward = float(env.task.config.goal_reward)
-    values, returns, forward, speed, pinned, changes = [], [], [], [], [], []
+    values, returns, forward, turn, speed, pinned, changes = [], [], [], [], [], [], []
     reached = steps = 0
     for _ in range(episodes):
         episode_values = []
@@ -57,6 +61,7 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
             wall_gap = FIELD_HALF_SIZE - physics.robot_radius() - np.max(np.abs(physics.robot_xy()))
             at_wall = wall_gap < 0.1
             forward.append(abs(fwd))
+            turn.append(abs(float(action[1] - action[0]) / 2))
             speed.append(v / TOP_SPEED)
             pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < 0.25))
 
@@ -78,9 +83,11 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
         "mean_G": float(g.mean()),
         "corr": float(np.corrcoef(v, g)[0, 1]) if g.std() > 0 else None,  # no goal reached
         "command": float(np.mean(forward)),
+        "turn": float(np.mean(turn)),
         "speed": float(np.mean(speed)),
         "pinned": float(np.mean(pinned)),
         "output_change": float(np.mean(changes)),
+        "output_biases": output_biases,
     }
 
 
@@ -97,18 +104,24 @@ def main() -> None:
     if not saved:
         parser.error(f"no checkpoints in {args.run_dir / 'checkpoints'}")
     print(f"{args.run_dir}: {args.episodes} layouts per checkpoint (seed {args.seed}), learn=False")
-    print("| episode | success | steps | mean V | mean G | corr(V, G) | mean abs forward command "
-          "| speed / top | pinned at wall | output change |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    columns = ["episode", "success", "steps", "mean V", "mean G", "corr(V, G)",
+               "mean abs forward command", "mean abs turn command", "speed / top",
+               "pinned at wall", "output change", "output biases"]
+    print("| " + " | ".join(columns) + " |")
+    print("|" + "---|" * len(columns))
     for episode in saved[::args.every]:
         path = args.run_dir / "checkpoints" / f"ep{episode:06d}.npz"
         try:
             r = diagnose(path, args.episodes, args.seed)
         except UserError as exc:
             parser.exit(2, f"diagnose_run.py: error: {exc}\n")
-        print(f"| {r['episode']} | {r['success']:.2f} | {r['steps']:.0f} | {r['mean_V']:+.3f} | "
-              f"{r['mean_G']:.3f} | {'n/a' if r['corr'] is None else format(r['corr'], '.2f')} | {r['command']:.2f} | {r['speed']:.2f} | "
-              f"{r['pinned']:.2f} | {r['output_change']:.3f} |")
+        cells = [str(r["episode"]), f"{r['success']:.2f}", f"{r['steps']:.0f}",
+                 f"{r['mean_V']:+.3f}", f"{r['mean_G']:.3f}",
+                 "n/a" if r["corr"] is None else f"{r['corr']:.2f}",
+                 f"{r['command']:.2f}", f"{r['turn']:.2f}", f"{r['speed']:.2f}",
+                 f"{r['pinned']:.2f}", f"{r['output_change']:.3f}",
+                 " / ".join(f"{b:+.3f}" for b in r["output_biases"])]
+        print("| " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@
 Target (issue 3): with the default config at least 4 of 5 seeds reach a 100-episode success
 rate >= 0.9 within 5,000 episodes, and the last 100 episodes' mean steps is <= 250.
 Each seed is a normal run directory (resumable, plottable); existing runs are resumed (their
-wall time sums the sessions that finished: a killed session writes no timing), so running it
+wall time sums the sessions, a killed one up to its last checkpoint), so running it
 again on finished runs only reprints the table. --window N adds the success rate and mean
 steps over the last N episodes (steadier than the last 100 when comparing settings).
 """

@@ -58,11 +58,12 @@ def f(u):
 class ReferenceLearner:
     """Plain numpy transcription of the method's equations (independent of the kernels)."""
 
-    def __init__(self, p, tau, gamma, lam, eta_actor, eta_critic, offset, bias_scale=1.0):
+    def __init__(self, p, tau, gamma, lam, eta_actor, eta_critic, offset, bias_scale=1.0,
+                 critic_bias_scale=1.0):
         self.p = {k: np.array(v, dtype=float) for k, v in p.items()}
         self.tau, self.gamma, self.lam = tau, gamma, lam
         self.eta_actor, self.eta_critic, self.offset = eta_actor, eta_critic, offset
-        self.bias_scale = bias_scale
+        self.bias_scale, self.critic_bias_scale = bias_scale, critic_bias_scale
 
     def value_and_gradient(self, s):
         p = self.p
@@ -109,7 +110,8 @@ class ReferenceLearner:
         for b, c in (("b_in", "c_b_in"), ("b_out", "c_b_out")):
             p[b] = p[b] + self.eta_actor * self.bias_scale * self.td * p[c]
         for name in ("W_in", "b_in", "w_out", "b_out"):
-            p["critic_" + name] = p["critic_" + name] + self.eta_critic * self.td * p["elig_" + name]
+            rate = self.eta_critic * (self.critic_bias_scale if name == "b_out" else 1.0)
+            p["critic_" + name] = p["critic_" + name] + rate * self.td * p["elig_" + name]
         return self.act(s_next)
 
 
@@ -125,18 +127,20 @@ def tiny_weights():
     }  # fmt: skip
 
 
-@pytest.mark.parametrize("tau, lam, bias_scale", [(1.0, 0.0, 1.0), (2.0, 0.0, 1.0),
-                                                 (2.0, 0.6, 1.0), (2.0, 0.6, 0.2), (1.0, 0.0, 0.0)])
-def test_two_steps_match_the_equations(tau, lam, bias_scale):
+@pytest.mark.parametrize("tau, lam, bias_scale, critic_bias_scale", [
+    (1.0, 0.0, 1.0, 1.0), (2.0, 0.0, 1.0, 1.0), (2.0, 0.6, 1.0, 1.0), (2.0, 0.6, 0.2, 1.0),
+    (1.0, 0.0, 0.0, 1.0), (2.0, 0.6, 0.2, 0.1), (2.0, 0.6, 0.2, 0.0)])
+def test_two_steps_match_the_equations(tau, lam, bias_scale, critic_bias_scale):
     cfg = preset(
         "default", n_hidden=2, n_critic_hidden=2, tau=tau, critic_lambda=lam, gamma=0.9,
         actor_eta=0.05, critic_eta=0.2, critic_value_offset=0.3, actor_bias_eta_scale=bias_scale,
+        critic_bias_eta_scale=critic_bias_scale,
     )  # fmt: skip
     agent = ChaoticActorCritic(cfg, n_inputs=2, n_outputs=1, seed=0)
     state = agent.state_dict()
     state.update({k: np.array(v, dtype=float) for k, v in tiny_weights().items()})
     agent.load_state_dict(state)
-    ref = ReferenceLearner(state, tau, 0.9, lam, 0.05, 0.2, 0.3, bias_scale)
+    ref = ReferenceLearner(state, tau, 0.9, lam, 0.05, 0.2, 0.3, bias_scale, critic_bias_scale)
 
     s0, s1, s2 = np.array([0.7, 0.0]), np.array([0.2, 0.9]), np.array([0.0, 0.4])
     np.testing.assert_allclose(agent.begin_episode(s0), ref.begin_episode(s0), rtol=1e-13)

@@ -1,6 +1,7 @@
 """AgentConfig: presets, validation, from_dict / to_dict."""
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 
@@ -30,7 +31,15 @@ def test_default_preset_is_the_feasibility_best():
     )  # fmt: skip
     assert (d.actor_eta, d.critic_eta, d.gamma, d.critic_lambda) == (0.03, 0.1, 0.97, 0.9)
     assert (d.actor_bias_eta_scale, PRESETS["paper"].actor_bias_eta_scale) == (0.2, 1.0)
+    assert (d.critic_bias_eta_scale, PRESETS["paper"].critic_bias_eta_scale) == (1.0, 1.0)
     assert d.reset_hidden_each_episode is False
+
+
+def test_readme_table_names_every_field():
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    rows = [line for line in readme.splitlines() if line.startswith("| `")]
+    missing = [name for name in field_docs() if not any(f"`{name}`" in row for row in rows)]
+    assert not missing, f"README's AgentConfig table lacks {missing}"
 
 
 def test_preset_overrides_and_unknown_name():
@@ -90,6 +99,7 @@ def test_int_is_fine_for_float():
         ("actor_eta", -0.01),
         ("feedback_weight_scale", -1.0),
         ("critic_eta", float("nan")),
+        ("critic_bias_eta_scale", -0.5),
         ("critic_value_offset", float("inf")),
     ],
 )

@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from chaos_mj.train import RunConfig, train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,6 +40,9 @@ def test_diagnosis_repeats_exactly_and_leaves_the_checkpoint_alone(tmp_path):
     assert 1 <= first["steps"] <= 80
     assert 0.0 <= first["pinned"] <= 1.0 and 0.0 < first["output_change"] < 1.0
     assert 0.0 <= first["command"] <= 0.5 and first["speed"] >= 0.0
+    assert 0.0 < first["turn"] <= 0.5
+    saved_biases = np.load(path)["agent.b_out"].tolist()
+    assert first["output_biases"] == saved_biases and len(saved_biases) == 2
     assert first != diagnose(path, episodes=3, seed=8), "the layout seed is ignored"
 
 

@@ -67,6 +67,22 @@ def test_resumed_run_matches_an_uninterrupted_one(tmp_path):
     assert whole == (tmp_path / "crashed" / "metrics.csv").read_bytes()
 
 
+def test_a_killed_session_keeps_its_time_up_to_the_last_checkpoint(tmp_path):
+    def killed_in_episode_7(episode, agent, env, run_dir):
+        if episode == 6:
+            raise RuntimeError("killed")
+
+    run_dir = tmp_path / "run"
+    with pytest.raises(RuntimeError, match="killed"):
+        train(config(), run_dir, progress=False, hooks=(killed_in_episode_7,))
+    sessions = json.loads((run_dir / "timing.json").read_text())["sessions"]
+    assert [s["episodes_total"] for s in sessions] == [4] and sessions[0]["wall_seconds"] > 0
+    train(None, run_dir, resume=True, progress=False)
+    sessions = json.loads((run_dir / "timing.json").read_text())["sessions"]
+    assert [s["episodes_total"] for s in sessions] == [4, 8]
+    assert sessions[1]["env_steps_total"] == read_metrics(run_dir)[-1]["env_steps"]
+
+
 def test_load_agent_restores_the_trained_weights(tmp_path):
     train(config(), tmp_path / "run", progress=False)
     loaded = load_agent(tmp_path / "run")
