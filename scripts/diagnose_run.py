@@ -19,7 +19,10 @@ gives, per checkpoint:
   pinned against the wall (the robot sees no walls);
 - mean |output change| per step (the exploration the chaos still makes);
 - the actor's output biases b_out (left / right) at the checkpoint: a bias drives the robot
-  whatever it sees (the same sign on both wheels forward or back, opposite signs round).
+  whatever it sees (the same sign on both wheels forward or back, opposite signs round);
+- for comparison, the success rate and mean steps that the run's own metrics.csv recorded
+  while it was training, over the 100 episodes around the checkpoint (episodes ep-49 to ep+50,
+  cut at the run's ends): the same policy, but learning as it acts, on other layouts.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import numpy as np
 from chaos_mj import checkpoint
 from chaos_mj.errors import UserError
 from chaos_mj.rollout import observation_vector, run_episode
-from chaos_mj.train import load_agent, make_env
+from chaos_mj.train import load_agent, make_env, read_metrics
 from tasks.reach_avoid import FIELD_HALF_SIZE
 
 TOP_SPEED = 2.0  # m/s at a full command (README: 20 rad/s x 0.1 m wheels)
@@ -91,6 +94,16 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
     }
 
 
+def training_window(metrics: list[dict], episode: int, half: int = 50):
+    """(success rate, mean steps) of the metrics rows for episodes episode-half+1 to
+    episode+half (episode numbers start at 1), or None if the run has none of them."""
+    rows = [m for m in metrics if episode - half < m["episode"] <= episode + half]
+    if not rows:
+        return None
+    return (float(np.mean([m["reached"] for m in rows])),
+            float(np.mean([m["steps"] for m in rows])))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
@@ -103,10 +116,15 @@ def main() -> None:
     saved = checkpoint.episodes_saved(args.run_dir / "checkpoints")
     if not saved:
         parser.error(f"no checkpoints in {args.run_dir / 'checkpoints'}")
+    try:
+        metrics = read_metrics(args.run_dir)
+    except UserError as exc:
+        parser.exit(2, f"diagnose_run.py: error: {exc}\n")
     print(f"{args.run_dir}: {args.episodes} layouts per checkpoint (seed {args.seed}), learn=False")
     columns = ["episode", "success", "steps", "mean V", "mean G", "corr(V, G)",
                "mean abs forward command", "mean abs turn command", "speed / top",
-               "pinned at wall", "output change", "output biases"]
+               "pinned at wall", "output change", "output biases",
+               "while training: success / steps"]
     print("| " + " | ".join(columns) + " |")
     print("|" + "---|" * len(columns))
     for episode in saved[::args.every]:
@@ -121,6 +139,8 @@ def main() -> None:
                  f"{r['command']:.2f}", f"{r['turn']:.2f}", f"{r['speed']:.2f}",
                  f"{r['pinned']:.2f}", f"{r['output_change']:.3f}",
                  " / ".join(f"{b:+.3f}" for b in r["output_biases"])]
+        window = training_window(metrics, episode)
+        cells.append("n/a" if window is None else f"{window[0]:.2f} / {window[1]:.0f}")
         print("| " + " | ".join(cells) + " |")
 
 

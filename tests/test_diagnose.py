@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chaos_mj.train import RunConfig, train
+from chaos_mj.train import RunConfig, read_metrics, train
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "diagnose_run.py"
@@ -53,6 +53,14 @@ def test_the_table_has_a_row_per_checkpoint_and_bad_input_is_one_line(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     rows = [line for line in result.stdout.splitlines() if line.startswith("| ")]
     assert [row.split("|")[1].strip() for row in rows[1:]] == ["0", "2", "4"]
+    # last column: the run's own training metrics round each checkpoint (4 episodes in all)
+    metrics = read_metrics(run_dir)
+    whole = (np.mean([m["reached"] for m in metrics]), np.mean([m["steps"] for m in metrics]))
+    assert rows[1].split("|")[-2].strip() == f"{whole[0]:.2f} / {whole[1]:.0f}"
+    window = load_script().training_window  # episodes 2 and 3 round checkpoint 2
+    assert window(metrics, 2, half=1) == (np.mean([m["reached"] for m in metrics[1:3]]),
+                                          np.mean([m["steps"] for m in metrics[1:3]]))
+    assert window(metrics, 9, half=1) is None
     result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path / "missing")],
                             capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert result.returncode == 2
