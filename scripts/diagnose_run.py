@@ -22,7 +22,9 @@ gives, per checkpoint:
   whatever it sees (the same sign on both wheels forward or back, opposite signs round);
 - for comparison, the success rate and mean steps that the run's own metrics.csv recorded
   while it was training, over the 100 episodes around the checkpoint (episodes ep-49 to ep+50,
-  cut at the run's ends): the same policy, but learning as it acts, on other layouts.
+  cut at the run's ends): the same policy, but learning as it acts, on other layouts. The
+  default 20 layouts (seed 12345) are easier than average, so compare checkpoints with each
+  other; against this column, use --episodes 100 (README "Learning results").
 """
 
 from __future__ import annotations
