@@ -8,7 +8,8 @@ Goal and obstacle are mocap bodies, so the task places them each episode without
 <mujoco model="reach_avoid">
   <include file="two_wheeled.xml"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <!-- 0.02 s physics steps, 10 to a 0.2 s control step (the task's control_timestep). -->
+  <option timestep="0.02" integrator="implicitfast"/>
 
   <visual>
     <global offwidth="640" offheight="640" azimuth="90" elevation="-60"/>

@@ -40,9 +40,12 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
         <!-- Frictionless ball supports: they only hold the chassis up. -->
         <geom type="sphere" size="0.048" friction="0 0 0" condim="1" priority="1" mass="0.05" group="3"/>
       </default>
-      <!-- Wheel speed in rad/s: 20 rad/s x 0.1 m wheel radius = 2 m/s top speed. -->
+      <!-- Wheel speed in rad/s: 10 rad/s x 0.1 m wheel radius = 1 m/s top speed, 0.2 m per
+           0.2 s control step. The 0.8 N m torque reaches it in about 0.17 s, so a wheel follows
+           a new command within one control step (at 2 m/s and 0.1 s steps it lagged by about
+           0.4 of the top speed and filtered out most of the chaotic actor's exploration). -->
       <general dyntype="none" gaintype="fixed" biastype="affine" gainprm="1.0" biasprm="0 0 -1.0"
-               ctrlrange="-20 20" forcelimited="true" forcerange="-0.8 0.8"/>
+               ctrlrange="-10 10" forcelimited="true" forcerange="-0.8 0.8"/>
     </default>
   </default>
 
@@ -73,9 +76,9 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
   </worldbody>
 
   <actuator>
-    <velocity name="left" joint="left_wheel" class="two_wheeled" kv="1.0" ctrlrange="-20 20"
+    <velocity name="left" joint="left_wheel" class="two_wheeled" kv="1.0" ctrlrange="-10 10"
               forcelimited="true" forcerange="-0.8 0.8"/>
-    <velocity name="right" joint="right_wheel" class="two_wheeled" kv="1.0" ctrlrange="-20 20"
+    <velocity name="right" joint="right_wheel" class="two_wheeled" kv="1.0" ctrlrange="-10 10"
               forcelimited="true" forcerange="-0.8 0.8"/>
   </actuator>
 

@@ -15,7 +15,8 @@ gives, per checkpoint:
 - the command against the motion: mean |forward command| ((o_left + o_right) / 2, 0.5 = full
   speed) and mean |turn command| ((o_right - o_left) / 2) against the robot's mean speed as a
   fraction of its top speed, and the fraction of steps the robot's chassis is within 0.1 of
-  a wall while it is commanded to move (|forward| > 0.2) but moves slower than 0.25 m/s:
+  a wall while it is commanded to move (|forward| > 0.2) but moves slower than 1/8 of its
+  top speed:
   pinned against the wall (the robot sees no walls);
 - mean |output change| per step (the exploration the chaos still makes);
 - the actor's output biases b_out (left / right) at the checkpoint: a bias drives the robot
@@ -40,7 +41,8 @@ from chaos_mj.rollout import observation_vector, run_episode
 from chaos_mj.train import load_agent, make_env, read_metrics
 from tasks.reach_avoid import FIELD_HALF_SIZE
 
-TOP_SPEED = 2.0  # m/s at a full command (README: 20 rad/s x 0.1 m wheels)
+TOP_SPEED = 1.0  # m/s at a full command (README: 10 rad/s x 0.1 m wheels)
+PINNED_SPEED = 0.125  # a robot at a wall moving slower than this fraction of TOP_SPEED
 
 
 def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
@@ -68,7 +70,7 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
             forward.append(abs(fwd))
             turn.append(abs(float(action[1] - action[0]) / 2))
             speed.append(v / TOP_SPEED)
-            pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < 0.25))
+            pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < PINNED_SPEED * TOP_SPEED))
 
         stats = run_episode(env, agent, learn=False, on_step=record)
         reached += stats.reached

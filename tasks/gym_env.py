@@ -99,5 +99,5 @@ def make_reach_avoid(render_mode: str | None = None, render_kwargs: dict | None 
     return ContactInfo(FlatSensors(env))
 
 
-make_reach_avoid.metadata = {"render_modes": RENDER_MODES, "render_fps": 10}
+make_reach_avoid.metadata = {"render_modes": RENDER_MODES, "render_fps": 5}
 

@@ -62,8 +62,9 @@ class ReachAvoidConfig:
     goal_radius + robot radius, i.e. the robot's disc touches the goal disc."""
     time_limit_steps: int = 1000
     """Control steps before an episode is cut (discount 1 at the cut)."""
-    control_timestep: float = 0.1
-    """Seconds of simulated time per control step (10 physics steps of 0.01 s)."""
+    control_timestep: float = 0.2
+    """Seconds of simulated time per control step (10 physics steps of 0.02 s). The robot's
+    wheels reach a new command within one step (README "The task")."""
     n_cells: int = 72
     """Cells per visual sensor (360 / n_cells degrees each)."""
     rays_per_cell: int = 3

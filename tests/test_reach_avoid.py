@@ -70,7 +70,7 @@ def test_opposite_commands_turn_in_place():
         env.step(np.array([-0.5, 0.5]))
         headings.append(env.physics.robot_heading())
     turned = np.unwrap(headings)[-1] - headings[0]
-    # README: about 0.43 rad a step, from (vR - vL) / wheelbase = 4 m/s / 0.9 m x 0.1 s
+    # README: about 0.43 rad a step, from (vR - vL) / wheelbase = 2 m/s / 0.9 m x 0.2 s
     assert turned / 19 == pytest.approx(0.43, rel=0.1), f"{turned / 19:.3f} rad a step"
     assert np.hypot(*env.physics.robot_xy()) < 0.1, "moved while turning in place"
     start(env, (0.0, 0.0), 0.0)
@@ -79,7 +79,7 @@ def test_opposite_commands_turn_in_place():
 
 
 def test_full_speed_covers_the_documented_distance():
-    # README: 2 m/s top speed, 0.2 m per control step; 20 m in about 100 steps.
+    # README: 1 m/s top speed, 0.2 m per 0.2 s control step; 20 m in about 100 steps.
     env = make_env()
     start(env, (-9.0, 0.0), 0.0, obstacle_xy=(5.0, 6.0))
     drive(env, [0.5, 0.5], 10)  # accelerate
@@ -90,6 +90,25 @@ def test_full_speed_covers_the_documented_distance():
     start(env, (-9.0, 0.0), 0.0, obstacle_xy=(5.0, 6.0))
     drive(env, [-0.5, -0.5], 10)
     assert env.physics.robot_xy()[0] < -9.2, "full backward command did not reverse"
+
+
+def test_wheels_follow_a_new_command_within_one_control_step():
+    # README: the wheels reach a new command within a step, so the robot does what the actor
+    # says on the step it says it. Random commands every step, as a chaotic actor gives them:
+    # the wheel speed at the end of each step against the command of that step.
+    env = make_env()
+    start(env, (0.0, 0.0), 0.0, obstacle_xy=FAR_AWAY)
+    model = env.physics.model
+    top = model.actuator_ctrlrange[model.name2id("left", "actuator"), 1]
+    rng = np.random.default_rng(3)
+    errors = []
+    for _ in range(100):
+        command = rng.uniform(-0.5, 0.5, size=2)
+        env.step(command)
+        speeds = env.physics.named.data.qvel[["left_wheel", "right_wheel"]] / top
+        errors.append(speeds - 2.0 * command)
+    rms = float(np.sqrt(np.mean(np.square(errors))))
+    assert rms < 0.15, f"wheels lag their commands by {rms:.2f} of the top speed (rms)"
 
 
 def test_robot_stays_in_field_without_warnings_over_random_commands():
@@ -322,7 +341,7 @@ def test_out_of_range_actions_are_clipped():
     env.reset()
     env.step(np.array([0.5, -0.5]))
     np.testing.assert_array_equal(clipped, env.physics.data.ctrl)
-    np.testing.assert_allclose(clipped, [20.0, -20.0])
+    np.testing.assert_allclose(clipped, [10.0, -10.0])  # the ctrlrange ends, +-10 rad/s
 
 
 def test_unknown_task_and_options_are_named():
@@ -344,7 +363,7 @@ def test_assets_ship_with_the_package():
 
 def test_a_robot_variant_drops_in(tmp_path):
     text = assets.DEFAULT_ROBOT_XML.read_text()
-    faster = text.replace('ctrlrange="-20 20"', 'ctrlrange="-25 25"')
+    faster = text.replace('ctrlrange="-10 10"', 'ctrlrange="-15 15"')
     variant = tmp_path / "fast_robot.xml"
     variant.write_text(faster)
     env = make_env(robot_xml=str(variant))
