@@ -148,12 +148,13 @@ class AgentConfig(ConfigFields):
     Default 0.1 (with TD(0.9) eligibility, 0.3 made the critic's output weights blow up on
     this task's ray cells); paper form 0.3."""
 
-    critic_bias_eta_scale: float = 1.0
-    """Multiplies critic_eta for the critic's output bias b_out (0 freezes it at 0).
-    [choice] 1 trains it like every other critic weight. Its feature is always 1, so under
-    TD(lambda) its eligibility grows to 1 / (1 - gamma * lambda) (7.9 at the defaults) and a
-    goal step's TD error lifts V everywhere by about critic_eta * 7.9 * TD; 0.1 brings that
-    step back to a one-step critic's (README "Learning results")."""
+    critic_bias_eta_scale: float = 0.1
+    """Multiplies critic_eta for the critic's output bias b_out (0 freezes it at 0; 1 trains
+    it like every other critic weight, the paper preset). [choice] Its feature is always 1,
+    so under TD(lambda) its eligibility grows to 1 / (1 - gamma * lambda) (7.9 at the
+    defaults) and a goal step's TD error lifts V everywhere by about critic_eta * 7.9 * TD.
+    Default 0.1 brings that step back to a one-step critic's; on five seeds it took 3 of 5,
+    against 2 of 5 at 1, to <= 250 mean steps (README "Learning results")."""
 
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
@@ -214,11 +215,12 @@ def field_docs() -> dict[str, str]:
 PRESETS: dict[str, AgentConfig] = {
     # Feasibility study's best (METHOD.md sec. 4): leaky tau 2, inputs U[-2,2], a = 3,
     # critic TD(0.9); then tuned on the MuJoCo task: actor eta 0.03 with biases at 0.2 of it,
-    # critic eta 0.1. These are the dataclass defaults.
+    # critic eta 0.1 with its output bias at 0.1 of it. These are the dataclass defaults.
     "default": AgentConfig(),
     # The paper's form exactly as written: no leak, a = 1.5, one-step backprop critic.
     "paper": AgentConfig(
         actor_bias_eta_scale=1.0,
+        critic_bias_eta_scale=1.0,
         tau=1.0,
         feedback_weight_scale=1.5,
         input_weight_scale=0.5,

@@ -50,7 +50,7 @@ def add_arguments(parser):
     look.add_argument("--size", default="320x240", help="size of each camera panel, WxH (320x240)")
     look.add_argument("--fps", default="30", help="frames per second of the video (30)")
     look.add_argument("--every", default="2",
-                      help="render every k-th control step (2; a control step is 0.1 s)")
+                      help="render every k-th control step (2; a control step of the default task is 0.2 s)")
     look.add_argument("--hold", default="1", help="seconds to show each episode's end (1)")
     look.add_argument("--no-trail", action="store_true", help="do not draw the path")
     look.add_argument("--no-overlay", action="store_true", help="no text overlay")
