@@ -125,13 +125,14 @@ class AgentConfig(ConfigFields):
     """Actor learning rate: W += actor_eta * TD_t * C_t. Default 0.03 (tuned on the MuJoCo
     task, see README "Learning results"); paper form 0.003."""
 
-    actor_bias_eta_scale: float = 0.2
+    actor_bias_eta_scale: float = 0.0
     """Multiplies actor_eta for the actor's biases (trained as connections from a constant
     input 1, with their own traces). 1 trains them like every other connection; 0 freezes
-    them at 0. [choice]: the paper names only the input->hidden and hidden->output weights.
-    Default 0.2: a bias trace sums the output changes (a clean, telescoping signal), so at
-    the full rate the output biases drift and saturate the outputs before the weights learn;
-    the paper preset keeps 1."""
+    them at 0. [choice]: the paper trains only the input->hidden and hidden->output weights.
+    Default 0, as the paper: a bias trace sums the output changes (a clean, telescoping
+    signal), so trained biases drift and drive the wheels whatever the robot sees; on five
+    seeds 0 took 4 of 5 to the target of issue 3, against 3 of 5 at 0.2 (README "Learning
+    results"). The paper preset keeps 1."""
 
     # --- critic: layered net, n_inputs -> n_critic_hidden -> 1 linear value ---
     n_critic_hidden: int = 10
@@ -214,8 +215,9 @@ def field_docs() -> dict[str, str]:
 
 PRESETS: dict[str, AgentConfig] = {
     # Feasibility study's best (METHOD.md sec. 4): leaky tau 2, inputs U[-2,2], a = 3,
-    # critic TD(0.9); then tuned on the MuJoCo task: actor eta 0.03 with biases at 0.2 of it,
-    # critic eta 0.1 with its output bias at 0.1 of it. These are the dataclass defaults.
+    # critic TD(0.9); then tuned on the MuJoCo task: actor eta 0.03 with the actor's biases
+    # frozen at 0, critic eta 0.1 with its output bias at 0.1 of it. These are the dataclass
+    # defaults.
     "default": AgentConfig(),
     # The paper's form exactly as written: no leak, a = 1.5, one-step backprop critic.
     "paper": AgentConfig(

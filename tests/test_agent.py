@@ -446,7 +446,8 @@ def test_one_step_exponent_of_the_network():
 
 def test_actor_update_follows_td_times_trace():
     """W_after - W_before = eta * TD * C: a positive TD raises weights whose trace is positive."""
-    agent = ChaoticActorCritic(preset("default"), N_IN, N_OUT, seed=6)
+    # The default freezes the actor's biases; train them here so every connection is checked.
+    agent = ChaoticActorCritic(preset("default", actor_bias_eta_scale=0.2), N_IN, N_OUT, seed=6)
     s = sparse_observation()
     agent.begin_episode(s)
     before = agent.state_dict()

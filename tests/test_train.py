@@ -37,9 +37,11 @@ def test_short_run_writes_every_artefact_and_changes_the_weights(tmp_path):
 
     before = checkpoint.load(run_dir / "checkpoints" / "ep000000.npz").agent_state
     after = checkpoint.load(run_dir / "checkpoints" / "ep000008.npz").agent_state
-    for name in ("W_in", "W_out", "b_in", "critic_W_in", "critic_w_out"):
+    for name in ("W_in", "W_out", "critic_W_in", "critic_w_out"):
         assert not np.array_equal(before[name], after[name]), f"{name} did not change"
     np.testing.assert_array_equal(before["W_fb"], after["W_fb"])  # feedback is never trained
+    for name in ("b_in", "b_out"):  # the default freezes the actor's biases (as the paper)
+        np.testing.assert_array_equal(before[name], after[name])
     assert np.array_equal(before["W_in"], make_agent(config()).state_dict()["W_in"])
 
 
