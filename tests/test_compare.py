@@ -1,7 +1,6 @@
 """scripts/compare.py: a very short comparison writes the tables and the plot."""
 
 import csv
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -9,16 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from script_loader import SCRIPTS, load_script
+
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "scripts" / "compare.py"
-
-
-def load_compare():
-    spec = importlib.util.spec_from_file_location("compare", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["compare"] = module
-    spec.loader.exec_module(module)
-    return module
+SCRIPT = SCRIPTS / "compare.py"
 
 
 def run_compare(out, agents, env_steps, seeds="2", workers="2"):
@@ -53,7 +46,7 @@ def test_short_compare_writes_table_and_plot(tmp_path):
 
 
 def test_metrics_helpers():
-    compare = load_compare()
+    compare = load_script("compare")
     np.testing.assert_allclose(compare.running_mean([1, 2, 3, 4], window=2), [1, 1.5, 2.5, 3.5])
     episodes = [{"reached": i >= 20, "env_steps": 10 * (i + 1), "steps": 10} for i in range(200)]
     # The window of episodes 11..110 is the first with >= 90 successes: episode 110.

@@ -1,25 +1,18 @@
 """scripts/wheel_lag.py: the wheels of the default robot follow a new command within a step."""
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 import assets
+from script_loader import SCRIPTS, load_script
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "scripts" / "wheel_lag.py"
-
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("wheel_lag", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+SCRIPT = SCRIPTS / "wheel_lag.py"
 
 
 def test_the_default_robot_follows_and_the_old_one_lagged(tmp_path):
-    script = load_script()
+    script = load_script("wheel_lag")
     assert script.wheel_lag(200, 0.2, None) < 0.15
     # The robot before commit ed49237: 2 m/s top speed at 0.1 s steps.
     old = tmp_path / "old_robot.xml"
