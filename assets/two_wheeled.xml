@@ -41,9 +41,10 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
         <geom type="sphere" size="0.048" friction="0 0 0" condim="1" priority="1" mass="0.05" group="3"/>
       </default>
       <!-- Wheel speed in rad/s: 10 rad/s x 0.1 m wheel radius = 1 m/s top speed, 0.2 m per
-           0.2 s control step. The 0.8 N m torque reaches it in about 0.17 s, so a wheel follows
-           a new command within one control step (at 2 m/s and 0.1 s steps it lagged by about
-           0.4 of the top speed and filtered out most of the chaotic actor's exploration). -->
+           0.2 s control step. The 0.8 N m torque reaches it in under 0.2 s (16 N on 2.5 kg),
+           so a wheel follows a new command within one control step (at 2 m/s and 0.1 s steps
+           it lagged by about 0.4 of the top speed and filtered out most of the chaotic actor's
+           exploration). -->
       <general dyntype="none" gaintype="fixed" biastype="affine" gainprm="1.0" biasprm="0 0 -1.0"
                ctrlrange="-10 10" forcelimited="true" forcerange="-0.8 0.8"/>
     </default>
