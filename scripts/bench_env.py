@@ -20,8 +20,8 @@ import time
 import mujoco
 import numpy as np
 
-import tasks
-from tasks.reach_avoid import GOAL_GROUP, OBSTACLE_GROUP
+from chaos_mj import tasks
+from chaos_mj.tasks.reach_avoid import GOAL_GROUP, OBSTACLE_GROUP
 
 
 def env_loop(env, actions):

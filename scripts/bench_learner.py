@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from chaos_mj.agent import ChaoticActorCritic
-from chaos_mj.config import PRESETS, preset
+from chaos_mj.learners.chaotic.learner import ChaoticActorCritic
+from chaos_mj.learners.chaotic.config import PRESETS, preset
 
 
 def observations(kind: str, n: int, n_inputs: int, seed: int = 0) -> np.ndarray:

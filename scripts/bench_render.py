@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chaos_mj import render
+from chaos_mj.viz import video as render
 
 SPEED_TARGET_FPS = 15.0
 

@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 
 
-from chaos_mj.rollout import observation_vector
-from chaos_mj.train import RunConfig, make_agent, make_env
+from chaos_mj.training.episode import observation_vector
+from chaos_mj.training import RunConfig, make_agent, make_env
 
 
 def measure(env, agent, n_steps: int) -> tuple[float, float, int]:

@@ -10,8 +10,8 @@ import os as _os
 # Headless by default: dm_control picks its rendering backend when first imported.
 _os.environ.setdefault("MUJOCO_GL", "egl")
 
-from tasks import reach_avoid  # noqa: E402
-from tasks.errors import TaskError  # noqa: E402
+from chaos_mj.tasks import reach_avoid  # noqa: E402
+from chaos_mj.tasks.errors import TaskError  # noqa: E402
 
 _DOMAINS = {"reach_avoid": reach_avoid}
 
@@ -35,4 +35,4 @@ import gymnasium as _gymnasium  # noqa: E402
 
 GYM_ENV_ID = "chaos_mj/ReachAvoid-v0"
 if GYM_ENV_ID not in _gymnasium.registry:
-    _gymnasium.register(id=GYM_ENV_ID, entry_point="tasks.gym_env:make_reach_avoid")
+    _gymnasium.register(id=GYM_ENV_ID, entry_point="chaos_mj.tasks.gym_env:make_reach_avoid")

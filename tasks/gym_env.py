@@ -25,8 +25,8 @@ import numpy as np
 from dm_control.mujoco import wrapper as mj_wrapper
 from shimmy import DmControlCompatibilityV0
 
-import tasks
-from tasks.reach_avoid import GOAL_GROUP, OBSTACLE_GROUP
+from chaos_mj import tasks
+from chaos_mj.tasks.reach_avoid import GOAL_GROUP, OBSTACLE_GROUP
 
 ENV_ID = tasks.GYM_ENV_ID  # registered on `import tasks`
 SENSOR_KEYS = ("goal", "obstacle")  # order of the cells in the flat observation

@@ -30,9 +30,9 @@ from dm_control.suite import base
 from dm_control.utils import containers
 from dm_env import specs
 
-import assets
-from tasks.errors import TaskError
-from tasks.vision import OmniVision
+from chaos_mj import assets
+from chaos_mj.tasks.errors import TaskError
+from chaos_mj.tasks.vision import OmniVision
 
 SUITE = containers.TaggedTasks()
 

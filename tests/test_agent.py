@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from numba import njit
 
-import chaos_mj.kernels
-from chaos_mj.agent import ChaoticActorCritic
-from chaos_mj.config import preset
+import chaos_mj.learners.chaotic.kernels
+from chaos_mj.learners.chaotic.learner import ChaoticActorCritic
+from chaos_mj.learners.chaotic.config import preset
 from chaos_mj.errors import UserError
-from chaos_mj.lyapunov import network_exponent, network_one_step_exponent
+from chaos_mj.analysis.lyapunov import network_exponent, network_one_step_exponent
 
 N_IN, N_OUT = 144, 2
 
@@ -287,7 +287,7 @@ def test_agent_draws_no_random_numbers(monkeypatch):
     drawn_after = _draw_numba_rng()
     _seed_numba_rng(2024)
     assert drawn_after == _draw_numba_rng(), "a kernel drew from numba's generator"
-    assert "random" not in open(chaos_mj.kernels.__file__).read()
+    assert "random" not in open(chaos_mj.learners.chaotic.kernels.__file__).read()
 
 
 # ----------------------------------------------------------------------------- determinism

@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from chaos_mj import analysis
-from chaos_mj.analysis import (LyapunovMonitor, LyapunovSettings, action_of, fixed_cases,
+from chaos_mj.analysis import closed_loop as analysis
+from chaos_mj.analysis.closed_loop import (LyapunovMonitor, LyapunovSettings, action_of, fixed_cases,
                                measure_lyapunov, read_lyapunov, rollout_trajectories,
                                trajectory_cases)
-from chaos_mj.rollout import observation_vector
-from chaos_mj.train import RunConfig, make_agent, make_env, train
+from chaos_mj.training.episode import observation_vector
+from chaos_mj.training import RunConfig, make_agent, make_env, train
 
 SHORT = {"time_limit_steps": 60}
 FAST = LyapunovSettings(warmup_steps=5, benettin_steps=12, benettin_align_steps=2)

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from chaos_mj.agent import ChaoticActorCritic
-from chaos_mj.baseline import NoiseActorCritic, NoiseConfig, field_docs, preset
-from chaos_mj.config import preset as chaotic_preset
+from chaos_mj.learners.chaotic.learner import ChaoticActorCritic
+from chaos_mj.learners.noise.learner import NoiseActorCritic, NoiseConfig, field_docs, preset
+from chaos_mj.learners.chaotic.config import preset as chaotic_preset
 from chaos_mj.errors import UserError
-from chaos_mj.lyapunov import network_exponent, network_one_step_exponent
+from chaos_mj.analysis.lyapunov import network_exponent, network_one_step_exponent
 
 N_IN, N_OUT = 144, 2
 
@@ -267,7 +267,7 @@ def test_config_round_trip_and_validation():
 
 
 def test_registered_as_agent_noise():
-    from chaos_mj import agents
+    from chaos_mj import learners as agents
 
     spec = agents.agent_spec("noise")
     assert spec.agent_class is NoiseActorCritic

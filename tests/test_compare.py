@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from script_loader import SCRIPTS, load_script
+from chaos_mj.experiments import compare as compare_module
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = SCRIPTS / "compare.py"
@@ -46,7 +48,7 @@ def test_short_compare_writes_table_and_plot(tmp_path):
 
 
 def test_metrics_helpers():
-    compare = load_script("compare")
+    compare = compare_module
     np.testing.assert_allclose(compare.running_mean([1, 2, 3, 4], window=2), [1, 1.5, 2.5, 3.5])
     episodes = [{"reached": i >= 20, "env_steps": 10 * (i + 1), "steps": 10} for i in range(200)]
     # The window of episodes 11..110 is the first with >= 90 successes: episode 110.

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from chaos_mj.config import PRESETS, AgentConfig, field_docs, preset
+from chaos_mj.learners.chaotic.config import PRESETS, AgentConfig, field_docs, preset
 from chaos_mj.errors import UserError
 
 

@@ -6,8 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from chaos_mj.train import RunConfig, read_metrics, train
-from script_loader import SCRIPTS, load_script
+from chaos_mj.training import RunConfig, read_metrics, train
+from chaos_mj.experiments import diagnose as diagnose_module
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = SCRIPTS / "diagnose_run.py"
@@ -25,7 +27,7 @@ def test_diagnosis_repeats_exactly_and_leaves_the_checkpoint_alone(tmp_path):
     run_dir = short_run(tmp_path)
     path = run_dir / "checkpoints" / "ep000004.npz"
     saved = path.read_bytes()
-    diagnose = load_script("diagnose_run").diagnose
+    diagnose = diagnose_module.diagnose
     first = diagnose(path, episodes=3, seed=7)
     assert first == diagnose(path, episodes=3, seed=7)
     assert path.read_bytes() == saved
@@ -50,7 +52,7 @@ def test_the_table_has_a_row_per_checkpoint_and_bad_input_is_one_line(tmp_path):
     metrics = read_metrics(run_dir)
     whole = (np.mean([m["reached"] for m in metrics]), np.mean([m["steps"] for m in metrics]))
     assert rows[1].split("|")[-2].strip() == f"{whole[0]:.2f} / {whole[1]:.0f}"
-    window = load_script("diagnose_run").training_window  # episodes 2 and 3 round checkpoint 2
+    window = diagnose_module.training_window  # episodes 2 and 3 round checkpoint 2
     assert window(metrics, 2, half=1) == (np.mean([m["reached"] for m in metrics[1:3]]),
                                           np.mean([m["steps"] for m in metrics[1:3]]))
     assert window(metrics, 9, half=1) is None

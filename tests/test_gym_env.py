@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import tasks
-from tasks.gym_env import ENV_ID, make_reach_avoid
-from tasks.reach_avoid import Layout
+from chaos_mj import tasks
+from chaos_mj.tasks.gym_env import ENV_ID, make_reach_avoid
+from chaos_mj.tasks.reach_avoid import Layout
 
 FORWARD = np.array([0.5, 0.5])
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from chaos_mj.lyapunov import benettin_exponent, one_step_exponent
+from chaos_mj.analysis.lyapunov import benettin_exponent, one_step_exponent
 
 
 def scaled_rotation(rho, dim=6, seed=0):

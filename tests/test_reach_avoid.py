@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from dm_env import StepType
 
-import assets
-import tasks
-from tasks.reach_avoid import FIELD_HALF_SIZE, Layout
+from chaos_mj import assets
+from chaos_mj import tasks
+from chaos_mj.tasks.reach_avoid import FIELD_HALF_SIZE, Layout
 
 FAR_AWAY = (9.0, -9.0)  # an obstacle spot out of the way of the tests below
 

@@ -10,11 +10,11 @@ import imageio.v2 as iio
 import numpy as np
 import pytest
 
-from chaos_mj import render  # sets MUJOCO_GL=egl before mujoco is imported
+from chaos_mj.viz import video as render  # sets MUJOCO_GL=egl before mujoco is imported
 from chaos_mj.cli import main
 
 import mujoco  # noqa: E402  (after chaos_mj.render: the EGL backend is chosen)
-import tasks  # noqa: E402
+from chaos_mj import tasks  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Robot at (0, -4) facing the goal, obstacle off to the side: nothing is touched in a
@@ -215,7 +215,7 @@ def test_render_a_run_before_vs_after_learning(tiny_run, tmp_path, capsys):
 
 
 def test_rendering_a_trained_agent_leaves_its_weights_alone(tiny_run, tmp_path):
-    from chaos_mj.train import load_agent
+    from chaos_mj.training import load_agent
 
     loaded = load_agent(tiny_run)
     weights = ("W_in", "W_fb", "W_out", "b_out", "critic_W_in", "critic_w_out")

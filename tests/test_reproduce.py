@@ -5,9 +5,9 @@ import re
 import numpy as np
 import pytest
 
-from chaos_mj import checkpoint
+from chaos_mj.training import checkpoints as checkpoint
 from chaos_mj.cli import main
-from chaos_mj.commands import reproduce
+from chaos_mj.experiments import reproduce
 
 TINY = ["--seeds", "0", "--episodes", "6", "--change-episodes", "3",
         "--task-option", "time_limit_steps=60", "--workers", "1"]

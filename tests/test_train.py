@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from chaos_mj import checkpoint
+from chaos_mj.training import checkpoints as checkpoint
 from chaos_mj.cli import main
 from chaos_mj.errors import UserError
-from chaos_mj.train import RunConfig, load_agent, make_agent, read_metrics, train
+from chaos_mj.training import RunConfig, load_agent, make_agent, read_metrics, train
 
 SHORT = {"time_limit_steps": 120}
 

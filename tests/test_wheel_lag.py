@@ -4,15 +4,17 @@ import subprocess
 import sys
 from pathlib import Path
 
-import assets
-from script_loader import SCRIPTS, load_script
+from chaos_mj import assets
+from chaos_mj.experiments import wheel_lag as wheel_lag_module
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = SCRIPTS / "wheel_lag.py"
 
 
 def test_the_default_robot_follows_and_the_old_one_lagged(tmp_path):
-    script = load_script("wheel_lag")
+    script = wheel_lag_module
     assert script.wheel_lag(200, 0.2, None) < 0.15
     # The robot before commit ed49237: 2 m/s top speed at 0.1 s steps.
     old = tmp_path / "old_robot.xml"

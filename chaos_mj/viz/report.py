@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from chaos_mj.analysis import read_lyapunov
-from chaos_mj.train import read_metrics
+from chaos_mj.analysis.closed_loop import read_lyapunov
+from chaos_mj.training import read_metrics
 
 TRAJECTORIES_JSON = "trajectories.json"
 DECREASE = 0.9

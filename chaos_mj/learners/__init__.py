@@ -10,9 +10,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from chaos_mj import baseline
-from chaos_mj import config as chaotic_config
-from chaos_mj.agent import ChaoticActorCritic
+from chaos_mj.learners.noise import learner as baseline
+from chaos_mj.learners.chaotic import config as chaotic_config
+from chaos_mj.learners.chaotic.learner import ChaoticActorCritic
 from chaos_mj.errors import UserError
 
 

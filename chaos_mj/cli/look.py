@@ -28,7 +28,7 @@ def _strip(cells: np.ndarray) -> str:
 
 
 def run(args) -> int:
-    import tasks
+    from chaos_mj import tasks
 
     if args.steps < 1:
         raise UserError(f"--steps must be positive, got {args.steps}")

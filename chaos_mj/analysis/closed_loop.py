@@ -43,8 +43,8 @@ import mujoco
 import numpy as np
 
 from chaos_mj.errors import UserError
-from chaos_mj.lyapunov import one_step_exponent
-from chaos_mj.rollout import observation_vector, run_episode
+from chaos_mj.analysis.lyapunov import one_step_exponent
+from chaos_mj.training.episode import observation_vector, run_episode
 
 N_GOAL_BEARINGS = 8
 N_OBSTACLE_PLACES = 8
@@ -121,7 +121,7 @@ def _wall_room(xy, radius: float) -> float:
 
 def place_in_field(sizes: Sizes, goal_rel, obstacle_rel, wall_margin: float = 3.0):
     """(Layout, turn): the relative layout turned about the goal to fit inside the walls."""
-    from tasks.reach_avoid import Layout
+    from chaos_mj.tasks.reach_avoid import Layout
 
     goal = np.array(sizes.goal_xy)
     best = None
@@ -381,7 +381,7 @@ class LyapunovMonitor:
         if not self.due(episode):
             return
         if self._env is None:
-            from chaos_mj.train import make_env
+            from chaos_mj.training import make_env
 
             self._env = make_env(self.run_config)
             self.settings.validate(self._env.task.config.time_limit_steps)
@@ -464,8 +464,8 @@ def rollout_trajectories(agent_state: dict, agent, env, cases: list[Case]) -> li
 
 def checkpoint_trajectories(checkpoint_path) -> tuple[int, list[Trajectory]]:
     """(episode, trajectories) of a saved checkpoint on its run's task, 8 fixed layouts."""
-    from chaos_mj import checkpoint
-    from chaos_mj.train import load_agent, make_env
+    from chaos_mj.training import checkpoints as checkpoint
+    from chaos_mj.training import load_agent, make_env
 
     loaded = load_agent(checkpoint_path)
     env = make_env(loaded.run_config)

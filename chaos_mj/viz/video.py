@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 from PIL import Image, ImageDraw, ImageFont  # noqa: E402
 
 from chaos_mj.errors import UserError  # noqa: E402
-from chaos_mj.rollout import observation_vector  # noqa: E402
+from chaos_mj.training.episode import observation_vector  # noqa: E402
 
 DEFAULT_CAMERAS = ("top", "follow")
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov")
@@ -82,7 +82,7 @@ def _loaded_backend() -> str | None:
 
 try:  # dm_control (imported by tasks) opens the EGL display at import time
     import mujoco
-    import tasks
+    from chaos_mj import tasks
 except Exception as _exc:  # ImportError: no display; RuntimeError: bad MUJOCO_GL; ...
     raise backend_error(_exc) from None
 

@@ -65,7 +65,7 @@ def _from_file(path: Path) -> dict:
 
 
 def run(args) -> int:
-    from chaos_mj.train import RunConfig, default_run_dir, train
+    from chaos_mj.training import RunConfig, default_run_dir, train
 
     if args.resume is not None:
         if args.run_dir or args.config or args.agent_options or args.task_options:

@@ -95,7 +95,7 @@ def _cameras(text: str) -> tuple[str, ...]:
 
 
 def video_options(args):
-    from chaos_mj.render import VideoOptions
+    from chaos_mj.viz.video import VideoOptions
 
     width, height = _size(args.size)
     max_steps = None if args.max_steps is None else _integer(args.max_steps, "--max-steps", 1)
@@ -113,8 +113,8 @@ def video_options(args):
 
 def subjects(args) -> tuple[list, str]:
     """The rows of the video and a name for its default file."""
-    from chaos_mj.render import Subject
-    from chaos_mj.train import RunConfig, load_agent, make_agent
+    from chaos_mj.viz.video import Subject
+    from chaos_mj.training import RunConfig, load_agent, make_agent
 
     if args.untrained:
         if args.source is not None:
@@ -146,7 +146,7 @@ def subjects(args) -> tuple[list, str]:
 
 
 def layouts(args, subject) -> list:
-    from chaos_mj.render import layout_from_numbers, random_layouts
+    from chaos_mj.viz.video import layout_from_numbers, random_layouts
 
     if args.layout:
         if args.episodes is not None:
@@ -162,7 +162,7 @@ def layouts(args, subject) -> list:
 # ---------------------------------------------------------------------------- run
 
 def run(args) -> int:
-    from chaos_mj import render  # imports mujoco: after chaos_mj set MUJOCO_GL
+    from chaos_mj.viz import video as render  # imports mujoco: after chaos_mj set MUJOCO_GL
 
     options = video_options(args)
     rows, name = subjects(args)

@@ -1,5 +1,8 @@
-"""The ``chaos-mj`` command line: discovers sub-commands in ``chaos_mj.commands``.
+"""The ``chaos-mj`` command line. One module of this package per sub-command.
 
+Every command module defines ``NAME`` (the sub-command), ``HELP`` (one line),
+``add_arguments(parser)`` and ``run(args) -> int``; ``run`` only turns the parsed arguments
+into a call of one library function. Adding a command means adding a module, nothing else.
 Bad input ends in one line ``chaos-mj: error: ...`` and exit code 2, never a traceback.
 """
 
@@ -11,14 +14,13 @@ import pkgutil
 import sys
 
 import chaos_mj  # noqa: F401  (sets MUJOCO_GL before anything imports dm_control)
-from chaos_mj import commands
 from chaos_mj.errors import UserError
 
 
 def _command_modules():
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
-        if not info.name.startswith("_"):
-            yield importlib.import_module(f"{commands.__name__}.{info.name}")
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):  # noqa: F821
+        if not info.name.startswith("_"):  # __main__ is not a command
+            yield importlib.import_module(f"{__name__}.{info.name}")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -51,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         if not any(word in str(exc) for word in ("EGL", "OpenGL", "OSMesa", "GLFW")):
             raise
         try:
-            from chaos_mj.render import backend_error
+            from chaos_mj.viz.video import backend_error
 
             message = str(backend_error(exc))
         except UserError as same_failure:  # chaos_mj.render reports it on import

@@ -16,7 +16,7 @@ import copy as _copy
 
 import numpy as np
 
-from chaos_mj import kernels
+from chaos_mj.learners.chaotic import kernels
 from chaos_mj.errors import UserError
 
 

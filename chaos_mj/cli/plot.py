@@ -19,8 +19,10 @@ def add_arguments(parser):
 
 def plot_run(run_dir: Path, out: Path | None = None, trajectories: bool = True) -> list[Path]:
     """Write the run's figures into `out` (default the run directory); returns their paths."""
-    from chaos_mj import analysis, checkpoint, figures, plots
-    from chaos_mj.train import read_metrics, read_run_config
+    from chaos_mj.analysis import closed_loop as analysis
+    from chaos_mj.training import checkpoints as checkpoint
+    from chaos_mj.viz import plots
+    from chaos_mj.training import read_metrics, read_run_config
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -33,11 +35,11 @@ def plot_run(run_dir: Path, out: Path | None = None, trajectories: bool = True) 
     out.mkdir(parents=True, exist_ok=True)
     lyapunov = (analysis.read_lyapunov(run_dir)
                 if (run_dir / analysis.LYAPUNOV_CSV).exists() else [])
-    series = [figures.Series(config.run_name(), metrics, lyapunov)]
+    series = [plots.Series(config.run_name(), metrics, lyapunov)]
     paths = [plots.learning_curve(metrics, out / "learning_curve.png", title=config.run_name()),
-             figures.exploration(series, out / "exploration.png")]
+             plots.exploration(series, out / "exploration.png")]
     if lyapunov:
-        paths.append(figures.lyapunov(series, out / "lyapunov.png"))
+        paths.append(plots.lyapunov(series, out / "lyapunov.png"))
     if trajectories:
         saved = checkpoint.episodes_saved(run_dir / "checkpoints")
         if not saved:
@@ -48,7 +50,7 @@ def plot_run(run_dir: Path, out: Path | None = None, trajectories: bool = True) 
             path = run_dir / "checkpoints" / f"ep{episode:06d}.npz"
             _, rollouts = analysis.checkpoint_trajectories(path)
             panels.append((f"episode {episode}", rollouts))
-        paths.append(figures.trajectories(panels, out / "trajectories.png",
+        paths.append(plots.trajectories(panels, out / "trajectories.png",
                                           title=f"{config.run_name()}: fixed layouts, learn=False"))
     return paths
 

@@ -42,9 +42,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from chaos_mj import kernels
-from chaos_mj.actor_critic import RecurrentActorCritic
-from chaos_mj.config import ConfigFields
+from chaos_mj.learners.chaotic import kernels
+from chaos_mj.learners.recurrent import RecurrentActorCritic
+from chaos_mj.learners.chaotic.config import ConfigFields
 from chaos_mj.errors import UserError
 
 
@@ -287,7 +287,7 @@ def observe_step(
     """TD, learn (actor along the last action's noise gradient, critic along e), act on s_next.
 
     Returns (TD_t, V(s_next) before the update, after it, mean |do|, n_past), like
-    `chaos_mj.kernels.observe_step`.
+    `chaos_mj.learners.chaotic.kernels.observe_step`.
     """
     h = np.empty(bc_in.shape[0])
     value_next = kernels.critic_value(Wc_in, bc_in, wc_out, bc_out, offset, s_next, h)

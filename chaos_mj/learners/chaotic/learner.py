@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from chaos_mj import kernels
-from chaos_mj.actor_critic import RecurrentActorCritic
-from chaos_mj.config import AgentConfig
+from chaos_mj.learners.chaotic import kernels
+from chaos_mj.learners.recurrent import RecurrentActorCritic
+from chaos_mj.learners.chaotic.config import AgentConfig
 
 # Arrays of the agent, by role. Their names are the keys of `state_dict()`.
 _ACTOR_WEIGHTS = ("W_in", "b_in", "W_fb", "W_out", "b_out")

@@ -1,4 +1,4 @@
-"""``chaos-mj reproduce``: the paper's Fig. 6 and claims, from scratch, in one command.
+"""The paper's Fig. 6 and claims, from scratch, in one call (``chaos-mj reproduce``).
 
 For every seed (in parallel, one process each): train `--episodes` episodes measuring the
 Lyapunov exponent every `--lyapunov-every` episodes; then change the environment (`--change`,
@@ -29,37 +29,10 @@ from pathlib import Path
 
 from chaos_mj.errors import UserError
 
-NAME = "reproduce"
-HELP = "train seeds, change the environment, measure Lyapunov exponents, write OUT/report.md"
-
 DEFAULT_CHANGE = {"obstacle_radius": 3.0}
 """Why not move the goal: the sensors are egocentric and see no walls, so a moved goal looks
 like the old task from everywhere; a bigger obstacle changes both what the robot sees and
 where it collides, so the old policy must be changed."""
-
-
-def add_arguments(parser):
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="run seeds (0 1)")
-    parser.add_argument("--episodes", type=int, default=3000,
-                        help="learning episodes per seed (3000)")
-    parser.add_argument("--change-episodes", type=int, default=1000,
-                        help="episodes after the environment change (1000)")
-    parser.add_argument("--change", dest="change", action="append", default=[],
-                        metavar="NAME=VALUE", help="task option(s) of the changed environment "
-                        "(repeatable; default obstacle_radius=3.0)")
-    parser.add_argument("--task-option", dest="task_options", action="append", default=[],
-                        metavar="NAME=VALUE", help="task option of both phases (repeatable)")
-    parser.add_argument("--agent", default="chaotic", help="learner (chaotic)")
-    parser.add_argument("--preset", default="default", help="learner preset (default)")
-    parser.add_argument("--set", dest="agent_options", action="append", default=[],
-                        metavar="FIELD=VALUE", help="learner config override (repeatable)")
-    parser.add_argument("--lyapunov-every", type=int, default=50,
-                        help="episodes between Lyapunov measurements (50)")
-    parser.add_argument("--out", type=Path, default=Path("reproduction"),
-                        help="output directory (reproduction)")
-    parser.add_argument("--workers", type=int, default=2, help="seeds run at once (2)")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="replace OUT's previous report (only once the new one is complete)")
 
 
 # ---------------------------------------------------------------------------- one seed
@@ -79,8 +52,8 @@ def continue_run(source_dir: Path, run_dir: Path, config, hooks=()):
     """Train a new run that starts from `source_dir`'s last checkpoint (learner state and
     task generator) under `config` (e.g. changed task options). The new run's episodes count
     from 0 again; config.json records where it started. Hooks also see its episode 0."""
-    from chaos_mj import checkpoint
-    from chaos_mj.train import make_agent, make_env, train
+    from chaos_mj.training import checkpoints as checkpoint
+    from chaos_mj.training import make_agent, make_env, train
 
     saved = checkpoint.load(checkpoint.latest(Path(source_dir) / "checkpoints"))
     env = make_env(config)
@@ -100,8 +73,8 @@ def continue_run(source_dir: Path, run_dir: Path, config, hooks=()):
 
 def reproduce_seed(job: SeedJob) -> dict:
     """Both training phases and the trajectory rollouts of one seed; returns wall times."""
-    from chaos_mj.analysis import LyapunovMonitor
-    from chaos_mj.train import train
+    from chaos_mj.analysis.closed_loop import LyapunovMonitor
+    from chaos_mj.training import train
 
     seed = job.learn.seed
     learn_dir, change_dir = job.seed_dir / "learn", job.seed_dir / "change"
@@ -124,7 +97,10 @@ def reproduce_seed(job: SeedJob) -> dict:
 
 def _trajectories(seed, learn_dir, change_dir, seed_dir, figure_dir) -> str:
     """Roll out the checkpoints before/middle/after learning and before/after re-learning."""
-    from chaos_mj import analysis, checkpoint, figures, report
+    from chaos_mj.analysis import closed_loop as analysis
+    from chaos_mj.training import checkpoints as checkpoint
+    from chaos_mj.viz import plots as figures
+    from chaos_mj.viz import report
 
     learn_eps = checkpoint.episodes_saved(learn_dir / "checkpoints")
     change_eps = checkpoint.episodes_saved(change_dir / "checkpoints")
@@ -154,10 +130,39 @@ def _trajectories(seed, learn_dir, change_dir, seed_dir, figure_dir) -> str:
 
 # ---------------------------------------------------------------------------- the command
 
-def _jobs(args, staging: Path) -> list[SeedJob]:
-    from chaos_mj.analysis import LyapunovSettings
-    from chaos_mj.commands.train import parse_assignments
-    from chaos_mj.train import RunConfig, make_env
+@dataclasses.dataclass(frozen=True)
+class ReproduceSettings:
+    """What `reproduce` runs (the defaults are `chaos-mj reproduce`'s)."""
+
+    seeds: tuple[int, ...] = (0, 1)
+    """Run seeds, trained in parallel."""
+    episodes: int = 3000
+    """Learning episodes per seed."""
+    change_episodes: int = 1000
+    """Episodes of the same agent after the environment change."""
+    change: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_CHANGE))
+    """Task options of the changed environment (on top of `task_options`)."""
+    task_options: dict = dataclasses.field(default_factory=dict)
+    """Task options of both phases."""
+    agent: str = "chaotic"
+    """Learner name."""
+    preset: str = "default"
+    """Learner preset."""
+    agent_options: dict = dataclasses.field(default_factory=dict)
+    """Overrides of the preset's fields."""
+    lyapunov_every: int = 50
+    """Episodes between Lyapunov measurements."""
+    out: Path = Path("reproduction")
+    """Output directory."""
+    workers: int = 2
+    """Seeds run at once."""
+    overwrite: bool = False
+    """Replace OUT's previous report (only once the new one is complete)."""
+
+
+def _jobs(args: ReproduceSettings, staging: Path) -> list[SeedJob]:
+    from chaos_mj.analysis.closed_loop import LyapunovSettings
+    from chaos_mj.training import RunConfig, make_env
 
     if args.episodes < 1:
         raise UserError(f"--episodes must be a positive integer, got {args.episodes}")
@@ -169,9 +174,7 @@ def _jobs(args, staging: Path) -> list[SeedJob]:
         raise UserError(f"--lyapunov-every must be a positive integer, got {args.lyapunov_every}")
     if len(set(args.seeds)) != len(args.seeds) or min(args.seeds) < 0:
         raise UserError(f"--seeds must be distinct non-negative integers, got {args.seeds}")
-    task_options = parse_assignments(args.task_options, "--task-option")
-    change = parse_assignments(args.change, "--change") if args.change else dict(DEFAULT_CHANGE)
-    agent_options = parse_assignments(args.agent_options, "--set")
+    task_options, change, agent_options = args.task_options, args.change, args.agent_options
     jobs = []
     for seed in args.seeds:
         common = dict(agent=args.agent, preset=args.preset, agent_options=agent_options, seed=seed)
@@ -214,8 +217,9 @@ def _publish(staging: Path, out: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def run(args) -> int:
-    from chaos_mj import report
+def reproduce(args: ReproduceSettings) -> Path:
+    """Run the whole reproduction; returns the path of the finished report."""
+    from chaos_mj.viz import report
 
     out = Path(args.out)
     _check_out_dir(out, args.overwrite)
@@ -247,14 +251,14 @@ def run(args) -> int:
     n = len(jobs)
     print(f"{out / 'report.md'}: " + "; ".join(f"{c.key} {c.held}/{n}" for c in claims)
           + f" ({(time.perf_counter() - start) / 60:.1f} min)")
-    return 0
+    return out / "report.md"
 
 
 def _summary_figures(jobs: list[SeedJob], out: Path) -> dict[str, str]:
     """Learning curve, exploration and Lyapunov figures of all seeds, both phases end to end."""
-    from chaos_mj import figures
-    from chaos_mj.analysis import read_lyapunov
-    from chaos_mj.train import read_metrics
+    from chaos_mj.viz import plots as figures
+    from chaos_mj.analysis.closed_loop import read_lyapunov
+    from chaos_mj.training import read_metrics
 
     series = []
     for job in jobs:
@@ -274,7 +278,7 @@ def _summary_figures(jobs: list[SeedJob], out: Path) -> dict[str, str]:
 
 
 def _setup(args, jobs, results, wall: float) -> dict:
-    from chaos_mj.analysis import LyapunovSettings
+    from chaos_mj.analysis.closed_loop import LyapunovSettings
 
     def options(d):
         return ", ".join(f"{k}={json.dumps(v)}" for k, v in d.items())
@@ -285,7 +289,7 @@ def _setup(args, jobs, results, wall: float) -> dict:
                str(args.episodes), "--change-episodes", str(args.change_episodes)]
     command += [f"--change {k}={json.dumps(v)}" for k, v in change.items()]
     command += [f"--task-option {k}={json.dumps(v)}" for k, v in jobs[0].learn.task_options.items()]
-    command += [f"--set {item}" for item in args.agent_options]
+    command += [f"--set {k}={json.dumps(v)}" for k, v in args.agent_options.items()]
     command += ["--lyapunov-every", str(args.lyapunov_every), "--workers", str(args.workers)]
     return {"seeds": list(args.seeds), "episodes": args.episodes,
             "change_episodes": args.change_episodes, "change_text": options(change),

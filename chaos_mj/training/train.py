@@ -26,9 +26,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from chaos_mj import agents, checkpoint
+from chaos_mj import learners as agents
+from chaos_mj.training import checkpoints as checkpoint
 from chaos_mj.errors import UserError
-from chaos_mj.rollout import DivergedError, EpisodeStats, run_episode
+from chaos_mj.training.episode import DivergedError, EpisodeStats, run_episode
 
 METRIC_COLUMNS = ("episode", "steps", "reached", "contact_steps", "return", "mean_abs_td",
                   "mean_output_change", "hidden_saturation", "env_steps")
@@ -118,7 +119,7 @@ def seeds_for(seed: int) -> tuple[int, int]:
 
 
 def make_env(config: RunConfig, task_options: dict | None = None):
-    import tasks  # the learner's modules never import MuJoCo; only the runner does
+    from chaos_mj import tasks  # the learner's modules never import MuJoCo; only the runner does
 
     options = config.task_options if task_options is None else task_options
     try:
@@ -329,7 +330,7 @@ def _train_in(run_dir: Path, config: RunConfig, progress: bool, hooks, resume: b
     if stopped == "max_env_steps":  # keep the final state too
         checkpoint.save(ckpt_dir, agent, env, episode=episode, env_steps=env_steps)
     wall = clock.record(metrics)
-    from chaos_mj import plots
+    from chaos_mj.viz import plots
 
     plots.learning_curve(metrics, run_dir / "learning_curve.png", title=config.run_name())
     return RunResult(run_dir=run_dir, metrics=metrics, wall_time=wall, stopped=stopped)

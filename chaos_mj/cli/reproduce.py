@@ -1,0 +1,47 @@
+"""``chaos-mj reproduce``: the paper's Fig. 6 and claims, from scratch, in one command."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+NAME = "reproduce"
+HELP = "train seeds, change the environment, measure Lyapunov exponents, write OUT/report.md"
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="run seeds (0 1)")
+    parser.add_argument("--episodes", type=int, default=3000,
+                        help="learning episodes per seed (3000)")
+    parser.add_argument("--change-episodes", type=int, default=1000,
+                        help="episodes after the environment change (1000)")
+    parser.add_argument("--change", dest="change", action="append", default=[],
+                        metavar="NAME=VALUE", help="task option(s) of the changed environment "
+                        "(repeatable; default obstacle_radius=3.0)")
+    parser.add_argument("--task-option", dest="task_options", action="append", default=[],
+                        metavar="NAME=VALUE", help="task option of both phases (repeatable)")
+    parser.add_argument("--agent", default="chaotic", help="learner (chaotic)")
+    parser.add_argument("--preset", default="default", help="learner preset (default)")
+    parser.add_argument("--set", dest="agent_options", action="append", default=[],
+                        metavar="FIELD=VALUE", help="learner config override (repeatable)")
+    parser.add_argument("--lyapunov-every", type=int, default=50,
+                        help="episodes between Lyapunov measurements (50)")
+    parser.add_argument("--out", type=Path, default=Path("reproduction"),
+                        help="output directory (reproduction)")
+    parser.add_argument("--workers", type=int, default=2, help="seeds run at once (2)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace OUT's previous report (only once the new one is complete)")
+
+
+def run(args) -> int:
+    from chaos_mj.cli.train import parse_assignments
+    from chaos_mj.experiments.reproduce import DEFAULT_CHANGE, ReproduceSettings, reproduce
+
+    change = parse_assignments(args.change, "--change") if args.change else dict(DEFAULT_CHANGE)
+    reproduce(ReproduceSettings(
+        seeds=tuple(args.seeds), episodes=args.episodes, change_episodes=args.change_episodes,
+        change=change, task_options=parse_assignments(args.task_options, "--task-option"),
+        agent=args.agent, preset=args.preset,
+        agent_options=parse_assignments(args.agent_options, "--set"),
+        lyapunov_every=args.lyapunov_every, out=args.out, workers=args.workers,
+        overwrite=args.overwrite))
+    return 0

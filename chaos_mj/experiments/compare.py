@@ -1,0 +1,364 @@
+"""Side by side on reach_avoid: the chaotic learner, the conventional noise baseline and PPO.
+
+    python scripts/compare.py                                    # 3 seeds, 300k steps each
+    python scripts/compare.py --seeds 5 --env-steps 1000000 --agents chaotic,noise,ppo --out runs/compare
+
+Every learner runs on the same seeds (the run seed gives the task seed, so episode k starts
+from the same layout for every learner) for the same number of environment steps; seeds
+run in parallel, one process per core. Writes to OUT:
+
+    compare.md     the tables (also printed): per learner and per run
+    compare.csv    one row per run
+    compare.png    steps to the goal (100-episode mean) against environment steps
+    runs/          each run's own directory (the actor-critics' run directories, PPO's metrics)
+
+Metrics, over the episodes that ended within the budget: success rate and mean steps per
+episode (a failure counts its full length, time_limit_steps) over the last 100 episodes;
+environment steps when the 100-episode success rate first reaches 0.9; wall time of the run.
+
+PPO is Stable-Baselines3's PPO("MlpPolicy") with its default hyper-parameters on the
+Gymnasium environment (tasks.gym_env), actions rescaled to [-1, 1] as SB3 recommends;
+"reached" is an episode that terminated (not truncated). Needs `pip install torch` (the CPU
+build) and `pip install "chaos-mj[baselines]"`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import csv
+import dataclasses
+import multiprocessing
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+
+AGENTS = ("chaotic", "noise", "ppo")
+WINDOW = 100  # episodes in the success-rate and steps windows
+SUCCESS_TARGET = 0.9
+COLORS = {"chaotic": "tab:red", "noise": "tab:blue", "ppo": "tab:green"}
+LABELS = {"chaotic": "chaotic (ChNN, causality traces)", "noise": "noise actor-critic (Fig. 4a)",
+          "ppo": "PPO (Stable-Baselines3)"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """One learner on one seed."""
+
+    agent: str
+    """"chaotic", "noise" or "ppo"."""
+    seed: int
+    """Run seed (the actor-critics' RunConfig.seed; PPO derives the same task seed)."""
+    env_steps: int
+    """Environment steps to train for."""
+    preset: str
+    """Config preset of the actor-critics (unused by PPO)."""
+    run_dir: Path
+    """Where the run writes its own files."""
+
+
+@dataclasses.dataclass
+class RunLog:
+    """What a run did: per-episode rows (episode, steps, reached, env_steps) and wall time."""
+
+    job: Job
+    episodes: list[dict]
+    wall_time: float
+
+
+# ---------------------------------------------------------------------------- running
+
+def run_actor_critic(job: Job) -> list[dict]:
+    """The lead's training loop on the chaotic learner or the noise baseline."""
+    from chaos_mj.training import RunConfig, train
+
+    config = RunConfig(task="reach_avoid", agent=job.agent, preset=job.preset, seed=job.seed,
+                       episodes=job.env_steps, max_env_steps=job.env_steps,
+                       checkpoint_every=job.env_steps)
+    result = train(config, run_dir=job.run_dir, overwrite=True, progress=False)
+    return [{key: row[key] for key in ("episode", "steps", "reached", "env_steps")}
+            for row in result.metrics]
+
+
+def run_ppo(job: Job) -> list[dict]:
+    """Stable-Baselines3 PPO on the Gymnasium environment, every episode logged."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.utils import set_random_seed
+
+    from chaos_mj import tasks
+    from chaos_mj.training import seeds_for
+
+    torch.set_num_threads(1)  # one core per run: the runs are the parallelism
+    agent_seed, task_seed = seeds_for(job.seed)
+    # The task's generator seeded at construction as in the actor-critics' runs (the vector
+    # env is never reset with a seed), so episode k starts from the same layout.
+    env = gymnasium.make(tasks.GYM_ENV_ID, seed=task_seed)
+    env = gymnasium.wrappers.RescaleAction(env, -1.0, 1.0)
+    log = EpisodeEnds(env)
+    env = Monitor(log)
+    set_random_seed(agent_seed % 2**32)
+    model = PPO("MlpPolicy", env, verbose=0, device="cpu")
+    model.learn(total_timesteps=job.env_steps)
+    lengths = env.get_episode_lengths()
+    return [{"episode": i + 1, "steps": steps, "reached": reached, "env_steps": total}
+            for i, (steps, reached, total) in enumerate(
+                zip(lengths, log.reached, np.cumsum(lengths).tolist()))]
+
+
+class EpisodeEnds(gymnasium.Wrapper):
+    """Records, for every finished episode, whether it reached the goal (terminated)."""
+
+    def __init__(self, env: gymnasium.Env):
+        super().__init__(env)
+        self.reached: list[bool] = []
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if terminated or truncated:
+            self.reached.append(bool(terminated))
+        return obs, reward, terminated, truncated, info
+
+
+def run_job(job: Job) -> RunLog:
+    """Run one job in this process; the episodes are cut at the budget."""
+    job.run_dir.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    episodes = run_ppo(job) if job.agent == "ppo" else run_actor_critic(job)
+    wall = time.perf_counter() - start
+    episodes = [row for row in episodes if row["env_steps"] <= job.env_steps]
+    write_episodes(job.run_dir / "episodes.csv", episodes)
+    print(f"  done: {job.agent} seed {job.seed}: {len(episodes)} episodes in {wall:.0f} s",
+          flush=True)
+    return RunLog(job, episodes, wall)
+
+
+def write_episodes(path: Path, episodes: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=["episode", "steps", "reached", "env_steps"])
+        writer.writeheader()
+        writer.writerows({**row, "reached": int(row["reached"])} for row in episodes)
+
+
+def run_all(jobs: list[Job], workers: int) -> list[RunLog]:
+    """Jobs in parallel, `workers` processes (spawned: torch and numba stay per process).
+
+    A process pool that fails loudly: a worker that dies raises BrokenProcessPool instead
+    of hanging the run as multiprocessing.Pool would."""
+    if workers == 1:
+        return [run_job(job) for job in jobs]
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+        return list(pool.map(run_job, jobs))
+
+
+# ---------------------------------------------------------------------------- metrics
+
+def running_mean(values: np.ndarray, window: int = WINDOW) -> np.ndarray:
+    """Mean over the last `window` values (fewer at the start)."""
+    sums = np.cumsum(np.insert(np.asarray(values, dtype=float), 0, 0.0))
+    ends = np.arange(1, len(values) + 1)
+    starts = np.maximum(ends - window, 0)
+    return (sums[ends] - sums[starts]) / (ends - starts)
+
+
+def steps_to_success(episodes: list[dict]) -> int | None:
+    """Env steps at the first episode whose last-100 success rate is >= 0.9 (None: never)."""
+    if len(episodes) < WINDOW:
+        return None
+    reached = np.array([row["reached"] for row in episodes], dtype=float)
+    rate = running_mean(reached)
+    hits = np.flatnonzero(rate[WINDOW - 1:] >= SUCCESS_TARGET)
+    return int(episodes[hits[0] + WINDOW - 1]["env_steps"]) if hits.size else None
+
+
+def summarize_run(log: RunLog) -> dict:
+    last = log.episodes[-WINDOW:]
+    return {
+        "agent": log.job.agent, "seed": log.job.seed, "episodes": len(log.episodes),
+        "env_steps": log.episodes[-1]["env_steps"] if log.episodes else 0,
+        "success_last100": float(np.mean([r["reached"] for r in last])) if last else float("nan"),
+        "steps_last100": float(np.mean([r["steps"] for r in last])) if last else float("nan"),
+        "env_steps_to_0.9": steps_to_success(log.episodes),
+        "wall_time_s": round(log.wall_time, 1),
+    }
+
+
+def summarize_agent(rows: list[dict]) -> dict:
+    """Mean +- sd over seeds; steps to 0.9 as the median over the seeds that got there."""
+    def mean_sd(key, digits):
+        values = np.array([row[key] for row in rows], dtype=float)
+        return f"{values.mean():.{digits}f} ± {values.std():.{digits}f}"
+
+    reached = sorted(row["env_steps_to_0.9"] for row in rows if row["env_steps_to_0.9"] is not None)
+    to_target = (f"{int(np.median(reached)):,} ({len(reached)}/{len(rows)} seeds)" if reached
+                 else f"not reached (0/{len(rows)} seeds)")
+    return {"agent": rows[0]["agent"], "success_last100": mean_sd("success_last100", 2),
+            "steps_last100": mean_sd("steps_last100", 0), "env_steps_to_0.9": to_target,
+            "wall_time_s": mean_sd("wall_time_s", 0)}
+
+
+# ---------------------------------------------------------------------------- output
+
+RUN_COLUMNS = ("agent", "seed", "episodes", "env_steps", "success_last100", "steps_last100",
+               "env_steps_to_0.9", "wall_time_s")
+SUMMARY_HEADER = ("learner", "success (last 100)", "steps to goal (last 100)",
+                  "env steps to 100-ep success 0.9 (median)", "wall time per run (s)")
+
+
+def markdown_table(header, rows) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def report(runs: list[dict], env_steps: int, command: str, setting: str = "") -> str:
+    agents = [agent for agent in AGENTS if any(row["agent"] == agent for row in runs)]
+    summary = [summarize_agent([row for row in runs if row["agent"] == agent]) for agent in agents]
+    per_run = [[row["agent"], row["seed"], row["episodes"], f"{row['env_steps']:,}",
+                f"{row['success_last100']:.2f}", f"{row['steps_last100']:.0f}",
+                "—" if row["env_steps_to_0.9"] is None else f"{row['env_steps_to_0.9']:,}",
+                f"{row['wall_time_s']:.0f}"] for row in runs]
+    return "\n\n".join([
+        f"# reach_avoid: {env_steps:,} environment steps per run",
+        f"`{command}`" + (f"\n\n{setting}" if setting else ""),
+        markdown_table(SUMMARY_HEADER, [[LABELS[s["agent"]], s["success_last100"], s["steps_last100"],
+                                         s["env_steps_to_0.9"], s["wall_time_s"]] for s in summary]),
+        "Per run:",
+        markdown_table(("learner", "seed", "episodes", "env steps", "success (last 100)",
+                        "steps (last 100)", "env steps to 0.9", "wall time (s)"), per_run),
+        "Steps to goal count a failed episode as its full length (the time limit, 1000 steps). "
+        "Mean ± sd over seeds; env steps to 0.9: the median over the seeds that got there.",
+    ]) + "\n"
+
+
+def write_csv(path: Path, runs: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=RUN_COLUMNS)
+        writer.writeheader()
+        writer.writerows({**row, "env_steps_to_0.9": "" if row["env_steps_to_0.9"] is None
+                          else row["env_steps_to_0.9"]} for row in runs)
+
+
+def plot_curves(path: Path, logs: list[RunLog], env_steps: int) -> None:
+    """Steps to goal (100-episode mean) against env steps: each seed thin, seed mean bold."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.8))
+    grid = np.linspace(0, env_steps, 200)
+    for agent in AGENTS:
+        runs = [log for log in logs if log.job.agent == agent and log.episodes]
+        if not runs:
+            continue
+        curves = []
+        for log in runs:
+            x = np.array([row["env_steps"] for row in log.episodes])
+            y = running_mean(np.array([row["steps"] for row in log.episodes]))
+            ax.plot(x, y, color=COLORS[agent], lw=0.6, alpha=0.35)
+            curve = np.interp(grid, x, y, left=np.nan, right=np.nan)
+            curve[grid > x[-1]] = np.nan
+            curves.append(curve)
+        with warnings.catch_warnings():  # columns where every seed is past its end
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean = np.nanmean(np.array(curves), axis=0)
+        ax.plot(grid, mean, color=COLORS[agent], lw=2.0, label=f"{LABELS[agent]} ({len(runs)} seeds)")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel(f"steps to goal ({WINDOW}-episode mean)")
+    ax.set_title("reach_avoid: learning curves (thin: seeds, bold: mean over seeds)")
+    ax.set_xlim(0, env_steps)
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------------- command line
+
+def parse_seeds(text: str) -> list[int]:
+    """"3" -> [0, 1, 2]; "0,4,7" -> [0, 4, 7]."""
+    try:
+        if "," in text:
+            seeds = [int(part) for part in text.split(",") if part.strip()]
+        else:
+            seeds = list(range(int(text)))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seeds must be a count or a comma list, got {text!r}")
+    if not seeds or any(seed < 0 for seed in seeds):
+        raise argparse.ArgumentTypeError("--seeds needs at least one seed, all >= 0")
+    return seeds
+
+
+def parse_agents(text: str) -> list[str]:
+    agents = [part.strip() for part in text.split(",") if part.strip()]
+    unknown = sorted(set(agents) - set(AGENTS))
+    if unknown or not agents:
+        raise argparse.ArgumentTypeError(f"--agents must be a comma list of {', '.join(AGENTS)}")
+    return agents
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be positive, got {value}")
+    return value
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seeds", type=parse_seeds, default=parse_seeds("3"),
+                        help="number of seeds (0..N-1) or a comma list (default 3)")
+    parser.add_argument("--env-steps", type=positive_int, default=300_000,
+                        help="environment steps per run (default 300000)")
+    parser.add_argument("--agents", type=parse_agents, default=list(AGENTS),
+                        help="comma list of chaotic, noise, ppo (default all three)")
+    parser.add_argument("--out", type=Path, default=Path("runs/compare"), help="output folder")
+    parser.add_argument("--workers", type=positive_int, default=min(2, os.cpu_count() or 1),
+                        help="parallel processes (default 2)")
+    parser.add_argument("--chaotic-preset", default="default", help="preset of the chaotic learner")
+    parser.add_argument("--noise-preset", default="default", help="preset of the noise baseline")
+    args = parser.parse_args(argv)
+
+    if "ppo" in args.agents:
+        try:
+            import stable_baselines3  # noqa: F401
+        except ImportError:
+            parser.error("PPO needs Stable-Baselines3: pip install torch (CPU build) then "
+                         "pip install 'chaos-mj[baselines]'; or pass --agents chaotic,noise")
+    presets = {"chaotic": args.chaotic_preset, "noise": args.noise_preset, "ppo": "-"}
+    # Slowest learner first, so the pool does not end on one long job.
+    jobs = [Job(agent, seed, args.env_steps, presets[agent], args.out / "runs" / f"{agent}-seed{seed}")
+            for agent in sorted(args.agents, key=lambda a: a != "ppo") for seed in args.seeds]
+    args.out.mkdir(parents=True, exist_ok=True)
+    print(f"{len(jobs)} runs of {args.env_steps:,} env steps on {args.workers} processes")
+    logs = run_all(jobs, args.workers)
+    logs.sort(key=lambda log: (AGENTS.index(log.job.agent), log.job.seed))
+
+    runs = [summarize_run(log) for log in logs]
+    command = "python scripts/compare.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    settings = {"chaotic": f"chaotic preset `{args.chaotic_preset}`",
+                "noise": f"noise preset `{args.noise_preset}`",
+                "ppo": "PPO with Stable-Baselines3's defaults"}
+    setting = (", ".join(settings[agent] for agent in AGENTS if agent in args.agents).capitalize()
+               + f". Wall time: {args.workers} runs at a time on {os.cpu_count()} cores.")
+    text = report(runs, args.env_steps, command.strip(), setting)
+    (args.out / "compare.md").write_text(text)
+    write_csv(args.out / "compare.csv", runs)
+    plot_curves(args.out / "compare.png", logs, args.env_steps)
+    print(text)
+    print(f"wrote {args.out / 'compare.md'}, compare.csv, compare.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""How closely do the robot's wheels follow a command that changes every step?
+
+    python scripts/wheel_lag.py [--steps 300] [--control-timestep 0.2] [--robot-xml PATH]
+
+A chaotic actor changes its outputs a little on every step; that change is its exploration.
+Wheels that need several steps to reach a command smooth most of it away. This drives the
+robot with a new uniform random command in [-0.5, 0.5] on every step (a fixed generator) and
+prints the rms difference between each wheel's speed at the end of the step and the speed
+the step commanded, as a fraction of the top speed (the actuator's ctrlrange end). The
+robot's heading and position do not matter here; walls only stop it.
+
+The robot before commit ed49237 (0.1 s steps, 2 m/s top speed) is the current file with
+ctrlrange +-20 rad/s and ``--control-timestep 0.1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from chaos_mj import tasks
+from chaos_mj.tasks.reach_avoid import Layout
+
+WHEEL_JOINTS = ("left_wheel", "right_wheel")
+
+
+def wheel_lag(steps: int, control_timestep: float, robot_xml: str | None) -> float:
+    options = {"control_timestep": control_timestep}
+    if robot_xml is not None:
+        options["robot_xml"] = robot_xml
+    env = tasks.load("reach_avoid", seed=0, **options)
+    env.task.fixed_layout = Layout(robot_xy=(0.0, 0.0), heading=0.0, obstacle_xy=(8.0, -8.0))
+    env.reset()
+    model = env.physics.model
+    top = np.array([model.actuator_ctrlrange[model.name2id(name, "actuator"), 1]
+                    for name in ("left", "right")])
+    rng = np.random.default_rng(0)
+    errors = []
+    for _ in range(steps):
+        command = rng.uniform(-0.5, 0.5, size=2)
+        if env.step(command).last():
+            env.reset()
+            continue
+        speeds = env.physics.named.data.qvel[list(WHEEL_JOINTS)] / top
+        errors.append(speeds - 2.0 * command)
+    return float(np.sqrt(np.mean(np.square(errors))))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--control-timestep", type=float, default=0.2)
+    parser.add_argument("--robot-xml", default=None)
+    args = parser.parse_args(argv)
+    if args.steps < 1:
+        parser.error("--steps must be positive")
+    try:
+        lag = wheel_lag(args.steps, args.control_timestep, args.robot_xml)
+    except tasks.TaskError as exc:
+        print(f"wheel_lag: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"control step {args.control_timestep:g} s, robot {args.robot_xml or 'default'}: "
+          f"wheel speed off the step's command by {lag:.3f} of the top speed (rms, "
+          f"{args.steps} random commands)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
