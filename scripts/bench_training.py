@@ -50,7 +50,8 @@ def main() -> None:
     args = parser.parse_args()
 
     config = RunConfig(preset=args.preset)
-    env, agent = make_env(config), make_agent(config)
+    env = make_env(config)
+    agent = make_agent(config, env)
     measure(env, agent, 500)  # warm-up: numba compilation, caches
     runs = [measure(env, agent, args.steps) for _ in range(args.repeats)]
     env_us = min(r[0] for r in runs) * 1e6

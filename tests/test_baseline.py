@@ -267,8 +267,8 @@ def test_config_round_trip_and_validation():
 
 
 def test_registered_as_agent_noise():
-    from chaos_mj import learners as agents
+    from chaos_mj import learners
 
-    spec = agents.agent_spec("noise")
-    assert spec.agent_class is NoiseActorCritic
+    spec = learners.learner_spec("noise")
+    assert spec.learner_class is NoiseActorCritic
     assert spec.make_config("default", {"noise_sigma": 0.1}).noise_sigma == 0.1

@@ -139,8 +139,7 @@ def subjects(args) -> tuple[list, str]:
     name = f"{run_dir.resolve().name}-ep{loaded.episode}"
     if not args.compare_initial:
         return [trained], name
-    sizes = (getattr(loaded.agent, "n_inputs", 144), getattr(loaded.agent, "n_outputs", 2))
-    initial = Subject("before learning (0 episodes)", make_agent(loaded.run_config, *sizes),
+    initial = Subject("before learning (0 episodes)", make_agent(loaded.run_config),
                       loaded.task_name, dict(loaded.task_options))
     return [initial, trained], f"{name}-vs-initial"
 

@@ -57,7 +57,7 @@ def continue_run(source_dir: Path, run_dir: Path, config, hooks=()):
 
     saved = checkpoint.load(checkpoint.latest(Path(source_dir) / "checkpoints"))
     env = make_env(config)
-    agent = make_agent(config)
+    agent = make_agent(config, env)
     checkpoint.restore(saved, agent, env)
     run_dir.mkdir(parents=True)
     payload = {"run": config.to_dict(), "agent_config": agent.config.to_dict(),

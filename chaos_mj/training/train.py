@@ -26,7 +26,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from chaos_mj import learners as agents
+from chaos_mj import learners
 from chaos_mj.training import checkpoints as checkpoint
 from chaos_mj.errors import UserError
 from chaos_mj.training.episode import DivergedError, EpisodeStats, run_episode
@@ -44,7 +44,7 @@ class RunConfig:
     task_options: dict = dataclasses.field(default_factory=dict)
     """Options passed to `tasks.load` (e.g. {"obstacle_radius": 2.0})."""
     agent: str = "chaotic"
-    """Learner, a key of `chaos_mj.agents.AGENTS`."""
+    """Learner, a key of `chaos_mj.learners.LEARNERS` (chaotic, noise)."""
     preset: str = "default"
     """Named preset of the learner's config."""
     agent_options: dict = dataclasses.field(default_factory=dict)
@@ -76,7 +76,7 @@ class RunConfig:
         for name in ("task_options", "agent_options"):
             if not isinstance(getattr(self, name), dict):
                 raise UserError(f"{name} must be a mapping")
-        agents.agent_spec(self.agent).make_config(self.preset, self.agent_options)
+        learners.learner_spec(self.agent).make_config(self.preset, self.agent_options)
         return self
 
     def to_dict(self) -> dict[str, Any]:
@@ -128,16 +128,14 @@ def make_env(config: RunConfig, task_options: dict | None = None):
         raise UserError(str(exc)) from None
 
 
-def make_agent(config: RunConfig, n_inputs: int = 144, n_outputs: int = 2):
-    """The untrained learner of a run (same seed, same initial weights as the run had)."""
-    spec = agents.agent_spec(config.agent)
-    agent_config = spec.make_config(config.preset, config.agent_options)
-    return spec.agent_class(agent_config, n_inputs, n_outputs, seeds_for(config.seed)[0])
-
-
-def _env_sizes(env) -> tuple[int, int]:
-    n_inputs = sum(int(np.prod(spec.shape)) for spec in env.observation_spec().values())
-    return n_inputs, int(np.prod(env.action_spec().shape))
+def make_agent(config: RunConfig, env=None):
+    """The untrained learner of a run (same seed, same initial weights as the run had),
+    sized from the specs of the run's task (`env`, or one built from the config)."""
+    env = make_env(config) if env is None else env
+    agent_config = learners.learner_spec(config.agent).make_config(config.preset,
+                                                                    config.agent_options)
+    return learners.build_learner(config.agent, agent_config, env.observation_spec(),
+                                  env.action_spec(), seeds_for(config.seed)[0])
 
 
 # ---------------------------------------------------------------------------- run directory
@@ -264,7 +262,7 @@ def train(config: RunConfig | None, run_dir: str | os.PathLike, *, resume: bool 
 
 def _train_in(run_dir: Path, config: RunConfig, progress: bool, hooks, resume: bool) -> RunResult:
     env = make_env(config)
-    agent = make_agent(config, *_env_sizes(env))
+    agent = make_agent(config, env)
     run_dir.mkdir(parents=True, exist_ok=True)
     ckpt_dir = run_dir / "checkpoints"
     if resume:
