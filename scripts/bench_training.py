@@ -24,12 +24,12 @@ def measure(env, agent, n_steps: int) -> tuple[float, float, int]:
     env_time = learner_time = 0.0
     episodes = 0
     ts = env.reset()
-    action = agent.begin_episode(observation_vector(ts.observation))
+    action = agent.begin_episode(env.task.flat_observation(ts.observation))
     for _ in range(n_steps):
         start = time.perf_counter()
         ts = env.step(action)
         middle = time.perf_counter()
-        action = agent.observe(ts.reward, observation_vector(ts.observation), ts.discount,
+        action = agent.observe(ts.reward, env.task.flat_observation(ts.observation), ts.discount,
                                ts.last())
         end = time.perf_counter()
         env_time += middle - start
@@ -37,7 +37,7 @@ def measure(env, agent, n_steps: int) -> tuple[float, float, int]:
         if action is None:
             episodes += 1
             ts = env.reset()
-            action = agent.begin_episode(observation_vector(ts.observation))
+            action = agent.begin_episode(env.task.flat_observation(ts.observation))
     return env_time / n_steps, learner_time / n_steps, episodes
 
 

@@ -1,35 +1,105 @@
-"""dm_control tasks of chaos_mj and their registry.
+"""dm_control tasks of chaos_mj, found automatically, and `load`.
 
+    from chaos_mj import tasks
     env = tasks.load("reach_avoid", seed=0, obstacle_radius=2.0)
 
-Depends on mujoco, dm_control and the MJCF in ``assets``; never on the learner.
+Every module of this package that defines ``SUITE`` (dm_control's ``TaggedTasks``) adds its
+tasks under their names, as dm_control's suite does: a new task module needs no other edit.
+A task outside the package is named ``module:function`` or ``path/to/file.py:function`` (as
+Gymnasium's ``entry_point``); the function is called like a SUITE entry,
+``function(random=seed, environment_kwargs=None, **options)``, and must return a
+``control.Environment`` whose task implements ``chaos_mj.tasks.base.ChaosTask``. Every
+command that takes ``--task`` accepts such a name, and a run records it in config.json.
+
+Depends on mujoco, dm_control and the MJCF in ``chaos_mj.assets``; never on the learner.
 """
 
+import hashlib
+import importlib
+import importlib.util
 import os as _os
+import pkgutil
+import sys
+from pathlib import Path
 
 # Headless by default: dm_control picks its rendering backend when first imported.
 _os.environ.setdefault("MUJOCO_GL", "egl")
 
-from chaos_mj.tasks import reach_avoid  # noqa: E402
 from chaos_mj.tasks.errors import TaskError  # noqa: E402
 
-_DOMAINS = {"reach_avoid": reach_avoid}
+_NOT_TASK_MODULES = {"base", "errors", "vision", "gym_env"}  # helpers; gym_env imports shimmy
 
-# name -> factory, gathered from every domain module's TaggedTasks.
-_FACTORIES = {name: factory for module in _DOMAINS.values() for name, factory in module.SUITE.items()}
+
+def _discover() -> dict:
+    """name -> factory, from every module of this package that defines SUITE."""
+    factories = {}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):
+        if info.name.startswith("_") or info.name in _NOT_TASK_MODULES:
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        for name, factory in getattr(module, "SUITE", {}).items():
+            factories[name] = factory
+    return factories
+
+
+_FACTORIES = _discover()
 ALL_TASKS = tuple(sorted(_FACTORIES))
+
+
+def factory(name: str):
+    """The factory of a task name: a registered one, or ``module:function`` /
+    ``file.py:function``; TaskError with one line if there is none."""
+    if name in _FACTORIES:
+        return _FACTORIES[name]
+    if not isinstance(name, str) or ":" not in name:
+        raise TaskError(f"unknown task {name!r}; available: {', '.join(ALL_TASKS)}, or "
+                        "MODULE:FUNCTION / FILE.py:FUNCTION for a task of your own")
+    where, _, attribute = name.rpartition(":")
+    module = _import(where, name)
+    function = getattr(module, attribute, None)
+    if not callable(function):
+        raise TaskError(f"task {name!r}: {where} has no function {attribute!r}")
+    return function
+
+
+def _import(where: str, name: str):
+    try:
+        if where.endswith(".py"):
+            path = Path(where).resolve()
+            if not path.is_file():
+                raise TaskError(f"task {name!r}: no file {where}")
+            module_name = "chaos_mj_user_task_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+            if module_name not in sys.modules:
+                spec = importlib.util.spec_from_file_location(module_name, path)
+                module = importlib.util.module_from_spec(spec)
+                sys.modules[module_name] = module
+                spec.loader.exec_module(module)
+            return sys.modules[module_name]
+        return importlib.import_module(where)
+    except TaskError:
+        raise
+    except Exception as exc:  # ImportError, or the module's own error on import
+        raise TaskError(f"task {name!r}: cannot import {where} "
+                        f"({type(exc).__name__}: {exc})") from None
 
 
 def load(name: str, seed=None, environment_kwargs=None, **options):
     """Build the task ``name`` with its ``options``; ``seed`` seeds the task's generator."""
-    if name not in _FACTORIES:
-        raise TaskError(f"unknown task {name!r}; available: {', '.join(ALL_TASKS)}")
-    return _FACTORIES[name](random=seed, environment_kwargs=environment_kwargs, **options)
+    return factory(name)(random=seed, environment_kwargs=environment_kwargs, **options)
 
 
-__all__ = ["ALL_TASKS", "TaskError", "load"]
+def canonical_name(name: str) -> str:
+    """The name to record for a task: a file path made absolute, so that a run can be
+    resumed or rendered from another directory."""
+    if name in _FACTORIES or ":" not in name:
+        return name
+    where, _, attribute = name.rpartition(":")
+    return f"{Path(where).resolve()}:{attribute}" if where.endswith(".py") else name
 
-# Gymnasium: gymnasium.make("chaos_mj/ReachAvoid-v0", **options) (see tasks/gym_env.py).
+
+__all__ = ["ALL_TASKS", "TaskError", "canonical_name", "factory", "load"]
+
+# Gymnasium: gymnasium.make("chaos_mj/ReachAvoid-v0", task=NAME, **options) (tasks/gym_env.py).
 # A string entry point, so shimmy is imported only when such an environment is made.
 import gymnasium as _gymnasium  # noqa: E402
 

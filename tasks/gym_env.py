@@ -1,19 +1,23 @@
-"""The reach-avoid task as a Gymnasium environment (for conventional RL libraries).
+"""chaos_mj tasks as Gymnasium environments (for conventional RL libraries).
 
-    import gymnasium, tasks
+    import gymnasium
+    from chaos_mj import tasks
     env = gymnasium.make("chaos_mj/ReachAvoid-v0", time_limit_steps=500)  # options -> tasks.load
-    obs, info = env.reset(seed=0)     # obs: 144 floats in [0, 1], goal cells then obstacle cells
+    env = gymnasium.make("chaos_mj/ReachAvoid-v0", task="my_module:my_task")  # any chaos_mj task
+    obs, info = env.reset(seed=0)     # obs: the task's flat observation (144 floats for reach_avoid)
     obs, reward, terminated, truncated, info = env.step([0.5, 0.3])
 
 Built from the dm_control task with ``shimmy.DmControlCompatibilityV0``, which maps the
-task's discount 0 at the goal to ``terminated=True`` and the time limit (discount 1) to
-``truncated=True``. ``reset(seed=s)`` replaces the task's ``RandomState`` with
-``RandomState(s)`` (what shimmy does), so the same seed gives the same episode layouts and,
-under the same actions, the same observations. ``info`` carries shimmy's
-``timestep.discount`` / ``timestep.step_type`` plus ``obstacle_contact`` (the robot touches
-the obstacle on this step).
+task's discount 0 at a true terminal (reach_avoid: the goal) to ``terminated=True`` and the
+time limit (discount 1) to ``truncated=True``. ``reset(seed=s)`` replaces the task's
+``RandomState`` with ``RandomState(s)`` (what shimmy does), so the same seed gives the same
+episode layouts and, under the same actions, the same observations. ``info`` carries shimmy's
+``timestep.discount`` / ``timestep.step_type`` plus ``step_facts``: the task's episode facts
+on this step (`chaos_mj.tasks.base`; reach_avoid: ``reached``, and ``contact_steps``, true
+when the robot touches the obstacle on this step).
 
-Action: Box(-0.5, 0.5, (2,)), the left and right wheel commands.
+The observation is one Box, the task's ``flat_observation`` (its spec order); the action
+space is the task's action spec (reach_avoid: Box(-0.5, 0.5, (2,)), left and right wheel).
 """
 
 from __future__ import annotations
@@ -26,78 +30,87 @@ from dm_control.mujoco import wrapper as mj_wrapper
 from shimmy import DmControlCompatibilityV0
 
 from chaos_mj import tasks
-from chaos_mj.tasks.reach_avoid import GOAL_GROUP, OBSTACLE_GROUP
 
-ENV_ID = tasks.GYM_ENV_ID  # registered on `import tasks`
-SENSOR_KEYS = ("goal", "obstacle")  # order of the cells in the flat observation
+ENV_ID = tasks.GYM_ENV_ID  # registered on `import chaos_mj.tasks`
 RENDER_MODES = ["rgb_array"]
 
 
-class FlatSensors(gymnasium.ObservationWrapper):
-    """The dict of sensors as one Box: the goal cells first, then the obstacle cells.
+def _task(env: gymnasium.Env):
+    return env.unwrapped._env.task
 
-    Written out instead of ``gymnasium.wrappers.FlattenObservation`` so that the order does
-    not depend on how ``spaces.Dict`` sorts its keys. Every call returns a fresh array (the
-    task's sensor buffers are not handed out).
+
+class FlatObservation(gymnasium.ObservationWrapper):
+    """The observation dict as one Box, in the order of the task's ``flat_observation``.
+
+    Written out instead of ``gymnasium.wrappers.FlattenObservation`` so that the order is the
+    task's (the spec order), not how ``spaces.Dict`` sorts its keys. Every call returns a
+    fresh array (the task's sensor buffers are not handed out).
     """
 
     def __init__(self, env: gymnasium.Env):
         super().__init__(env)
-        boxes = [env.observation_space[key] for key in SENSOR_KEYS]
+        task = _task(env)
+        boxes = list(env.observation_space.spaces.values())
         self.observation_space = gymnasium.spaces.Box(
-            low=np.concatenate([box.low for box in boxes]),
-            high=np.concatenate([box.high for box in boxes]),
+            low=task.flat_observation({str(i): box.low for i, box in enumerate(boxes)}),
+            high=task.flat_observation({str(i): box.high for i, box in enumerate(boxes)}),
             dtype=np.float64)
+        self._flatten = task.flat_observation
 
     def observation(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        return np.concatenate([np.asarray(observation[key], dtype=np.float64)
-                               for key in SENSOR_KEYS])
+        return np.asarray(self._flatten(observation), dtype=np.float64)
 
 
-class ContactInfo(gymnasium.Wrapper):
-    """Adds ``info["obstacle_contact"]``: whether the robot touches the obstacle now."""
+class FactsInfo(gymnasium.Wrapper):
+    """Adds ``info["step_facts"]``: {fact column: value on this step} of the task."""
+
+    def __init__(self, env: gymnasium.Env):
+        super().__init__(env)
+        self._task = _task(env)
+        self._columns = [fact.column for fact in self._task.EPISODE_FACTS]
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        return obs, self._with_contact(info)
+        return obs, self._with_facts(info)
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return obs, float(reward), terminated, truncated, self._with_contact(info)
+        return obs, float(reward), terminated, truncated, self._with_facts(info)
 
-    def _with_contact(self, info: dict[str, Any]) -> dict[str, Any]:
+    def _with_facts(self, info: dict[str, Any]) -> dict[str, Any]:
         info = dict(info)
-        info["obstacle_contact"] = bool(self.env.unwrapped._env.task.touching_obstacle)
+        info["step_facts"] = {column: bool(value) for column, value
+                              in zip(self._columns, self._task.step_facts())}
         return info
 
 
-def default_render_kwargs() -> dict[str, Any]:
-    """Top-down camera with the goal's and obstacle's geom groups made visible."""
+def default_render_kwargs(dm_env) -> dict[str, Any]:
+    """The task's first render camera, with the geom groups it asks renders to show."""
     scene_option = mj_wrapper.core.MjvOption()
-    scene_option.geomgroup[GOAL_GROUP] = 1
-    scene_option.geomgroup[OBSTACLE_GROUP] = 1
-    return dict(camera_id="top", width=320, height=320, scene_option=scene_option)
+    for group in dm_env.task.RENDER_GEOM_GROUPS:
+        scene_option.geomgroup[group] = 1
+    cameras = dm_env.task.RENDER_CAMERAS
+    return dict(camera_id=cameras[0] if cameras else 0, width=320, height=320, scene_option=scene_option)
 
 
 def make_reach_avoid(render_mode: str | None = None, render_kwargs: dict | None = None,
                      task: str = "reach_avoid", **task_options) -> gymnasium.Env:
     """The Gymnasium environment of ``tasks.load(task, **task_options)``.
 
-    ``render_mode="rgb_array"`` renders the top camera (``render_kwargs`` overrides any of
-    camera_id, width, height, scene_option). A ``seed`` option seeds the task's generator
-    at construction; ``reset(seed=)`` re-seeds it.
+    ``render_mode="rgb_array"`` renders the task's first render camera (reach_avoid: ``top``;
+    ``render_kwargs`` overrides any of camera_id, width, height, scene_option). A ``seed``
+    option seeds the task's generator at construction; ``reset(seed=)`` re-seeds it.
     """
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise tasks.TaskError(f"render_mode must be one of {RENDER_MODES} or None, "
                               f"got {render_mode!r}")
     dm_env = tasks.load(task, **task_options)
-    kwargs = {**default_render_kwargs(), **(render_kwargs or {})}
+    kwargs = {**default_render_kwargs(dm_env), **(render_kwargs or {})}
     env = DmControlCompatibilityV0(dm_env, render_mode=render_mode, render_kwargs=kwargs)
     # shimmy's class-level metadata lists modes not offered here and sets render_fps to the
     # control period in ms; an instance attribute states what this environment does.
     env.metadata = {"render_modes": RENDER_MODES, "render_fps": 1.0 / dm_env.control_timestep()}
-    return ContactInfo(FlatSensors(env))
+    return FactsInfo(FlatObservation(env))
 
 
 make_reach_avoid.metadata = {"render_modes": RENDER_MODES, "render_fps": 5}
-

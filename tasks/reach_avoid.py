@@ -20,17 +20,16 @@ import dataclasses
 import math
 from pathlib import Path
 from xml.etree import ElementTree
-from typing import NamedTuple
 
 import mujoco as mj
 import numpy as np
 from dm_control import mujoco
 from dm_control.rl import control
-from dm_control.suite import base
 from dm_control.utils import containers
 from dm_env import specs
 
 from chaos_mj import assets
+from chaos_mj.tasks.base import Arena, ChaosTask, Fact, Layout
 from chaos_mj.tasks.errors import TaskError
 from chaos_mj.tasks.vision import OmniVision
 
@@ -137,14 +136,6 @@ def site_position(root_qpos, local_pos, out: np.ndarray) -> np.ndarray:
     return out
 
 
-class Layout(NamedTuple):
-    """Where an episode starts: robot position and heading, obstacle position."""
-
-    robot_xy: tuple[float, float]
-    heading: float
-    obstacle_xy: tuple[float, float]
-
-
 class Physics(mujoco.Physics):
     """Physics with named accessors for the reach-avoid arena and its robot.
 
@@ -212,6 +203,18 @@ class Physics(mujoco.Physics):
     def goal_distance(self) -> float:
         """Distance between the robot's centre and the goal's centre."""
         return self._distance_to_mocap(self._ids()["goal_mocap"])
+
+    def top_speed(self) -> float:
+        """Ground speed (m/s) at a full command: the drive actuators' top wheel speed times
+        their wheels' radius (the largest geom radius on each wheel joint's body)."""
+        speeds = []
+        for name in ("left", "right"):
+            actuator = self.model.name2id(name, "actuator")
+            wheel_body = self.model.jnt_bodyid[self.model.actuator_trnid[actuator, 0]]
+            radius = max(self.model.geom_size[g, 0] for g in range(self.model.ngeom)
+                         if self.model.geom_bodyid[g] == wheel_body)
+            speeds.append(float(np.max(np.abs(self.model.actuator_ctrlrange[actuator]))) * radius)
+        return min(speeds)
 
     def obstacle_contact(self) -> bool:
         """Whether the robot touches the obstacle: their discs meet (within 1 mm).
@@ -292,8 +295,14 @@ def _in_subtree(model, geom: int, root_body: int) -> bool:
     return False
 
 
-class ReachAvoid(base.Task):
+class ReachAvoid(ChaosTask):
     """Reach the goal, avoid the obstacle; the paper's reward and episode rules."""
+
+    EPISODE_FACTS = (Fact("reached", counted=False, label="goal reached", success=True),
+                     Fact("contact_steps", counted=True, label="touched obstacle"))
+    RENDER_GEOM_GROUPS = (GOAL_GROUP, OBSTACLE_GROUP)  # seen only by the sensors otherwise
+    RENDER_CAMERAS = ("top", "follow")  # assets/scene.xml and the robot contract
+    LAYOUT_VALUES = ("x", "y", "heading_deg", "ox", "oy")
 
     def __init__(self, config: ReachAvoidConfig, random=None):
         super().__init__(random=random)
@@ -398,6 +407,48 @@ class ReachAvoid(base.Task):
     @property
     def reached_goal(self) -> bool:
         return self._reached
+
+    def step_facts(self) -> tuple[bool, bool]:
+        """(reached, touching the obstacle) after the latest step: EPISODE_FACTS' values."""
+        return self._reached, self._contact
+
+    @property
+    def time_limit_steps(self) -> int:
+        return self.config.time_limit_steps
+
+    # ------------------------------------------------------------------ the arena interface
+    def arena(self, physics: Physics) -> Arena:
+        gx, gy = self.config.goal_position
+        return Arena(FIELD_HALF_SIZE, physics.robot_radius(), physics.goal_radius(),
+                     physics.obstacle_radius(), (float(gx), float(gy)))
+
+    def robot_pose(self, physics: Physics) -> np.ndarray:
+        return physics.robot_pose()
+
+    def layout_from_values(self, values) -> Layout:
+        """Robot at (x, y) facing heading_deg degrees, obstacle at (ox, oy)."""
+        try:
+            numbers = [float(v) for v in values]
+        except (TypeError, ValueError):
+            numbers = []
+        if len(numbers) != len(self.LAYOUT_VALUES) or not all(map(math.isfinite, numbers)):
+            raise TaskError(f"a reach_avoid layout is {len(self.LAYOUT_VALUES)} finite numbers "
+                            f"{' '.join(v.upper() for v in self.LAYOUT_VALUES)}, got {list(values)}")
+        x, y, heading_deg, ox, oy = numbers
+        return Layout((x, y), math.radians(heading_deg), (ox, oy))
+
+    def check_layout(self, layout: Layout, physics: Physics) -> None:
+        """Robot and obstacle inside the walls and apart, else the physics starts in a collision."""
+        half = FIELD_HALF_SIZE
+        robot_r, obstacle_r = physics.robot_radius(), physics.obstacle_radius()
+        for what, (x, y), radius in (("robot", layout.robot_xy, robot_r),
+                                     ("obstacle", layout.obstacle_xy, obstacle_r)):
+            if max(abs(x), abs(y)) > half - radius:
+                raise TaskError(f"layout puts the {what} at ({x:g}, {y:g}), outside the field "
+                                f"(|x|, |y| <= {half - radius:g})")
+        gap = math.dist(layout.robot_xy, layout.obstacle_xy)
+        if gap < robot_r + obstacle_r:
+            raise TaskError(f"layout puts the robot inside the obstacle (centres {gap:.2f} apart)")
 
     @property
     def touching_obstacle(self) -> bool:

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from chaos_mj.analysis import closed_loop as analysis
-from chaos_mj.analysis.closed_loop import (LyapunovMonitor, LyapunovSettings, action_of, fixed_cases,
-                               measure_lyapunov, read_lyapunov, rollout_trajectories,
-                               trajectory_cases)
-from chaos_mj.training.episode import observation_vector
+from chaos_mj.analysis import layouts as analysis
+from chaos_mj.analysis.closed_loop import (LyapunovMonitor, LyapunovSettings, action_of,
+                                           measure_lyapunov, read_lyapunov)
+from chaos_mj.analysis.layouts import fixed_cases, trajectory_cases
+from chaos_mj.analysis.trajectories import rollout_trajectories
 from chaos_mj.training import RunConfig, make_agent, make_env, train
 
 SHORT = {"time_limit_steps": 60}
@@ -79,9 +79,21 @@ class LinearAgent:
         self.B = input_gain * rng.standard_normal((n, 144))
         self.action_gain = action_gain
         self.u = np.zeros(n)
+        self.last_td = self.last_output_change = 0.0  # Learner read-outs
+        self.config = None
 
     def hidden_state(self):
         return self.u.copy()
+
+    def set_hidden_state(self, u):
+        self.u = np.array(u, dtype=float)
+
+    @property
+    def hidden_outputs(self):
+        return self.u
+
+    def weights_finite(self):
+        return True
 
     def dynamics_step(self, obs, u):
         return self.A @ u + self.B @ obs, None
@@ -186,7 +198,7 @@ def test_trajectories_start_at_the_centre_facing_up_and_repeat(env):
         ts = env.step([0.5, 0.5])
     ahead = robot_frame_from(cases[0], env.physics.robot_xy())
     assert ahead[1] > 0.5 and abs(ahead[0]) < 0.05
-    assert observation_vector(ts.observation).shape == (144,)
+    assert env.task.flat_observation(ts.observation).shape == (144,)
 
 
 def robot_frame_from(case, xy):

@@ -44,7 +44,7 @@ def test_spaces_are_one_flat_box_and_the_wheel_commands():
     assert env.action_space == gymnasium.spaces.Box(-0.5, 0.5, (2,), np.float64)
     obs, info = env.reset(seed=0)
     assert obs.shape == (144,) and env.observation_space.contains(obs)
-    assert info["obstacle_contact"] is False
+    assert info["step_facts"]["contact_steps"] is False
 
 
 def test_goal_cells_come_first_then_obstacle_cells():
@@ -113,7 +113,7 @@ def test_obstacle_contact_in_info_and_penalty():
     env.reset()
     for _ in range(20):
         _, reward, _, _, info = env.step(FORWARD)
-        if info["obstacle_contact"]:
+        if info["step_facts"]["contact_steps"]:
             assert reward == pytest.approx(-0.1)
             break
     else:

@@ -10,7 +10,7 @@ import imageio.v2 as iio
 import numpy as np
 import pytest
 
-from chaos_mj.viz import video as render  # sets MUJOCO_GL=egl before mujoco is imported
+from chaos_mj.viz import scene as viz_scene, video as render  # sets MUJOCO_GL=egl before mujoco is imported
 from chaos_mj.cli import main
 
 import mujoco  # noqa: E402  (after chaos_mj.render: the EGL backend is chosen)
@@ -19,11 +19,13 @@ from chaos_mj import tasks  # noqa: E402
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Robot at (0, -4) facing the goal, obstacle off to the side: nothing is touched in a
 # short episode, so no goal or obstacle colour can come from the overlay text.
-LAYOUT = render.layout_from_numbers(0.0, -4.0, 80.0, 5.0, 2.0)
+LAYOUT = render.chosen_layout("reach_avoid", {}, [0.0, -4.0, 80.0, 5.0, 2.0])
 
 
 class CurvingStub:
     """A policy that drives a curve and records whether it was ever asked to learn."""
+
+    last_td = last_output_change = 0.0  # the Learner protocol's read-outs
 
     def __init__(self):
         self.learn_flags = []
@@ -93,7 +95,7 @@ def test_rendering_never_asks_the_policy_to_learn(short_video):
     _, report, stub, _ = short_video
     assert stub.learn_flags and not any(stub.learn_flags)
     assert [r.steps for r in report.episodes] == [9, 9]
-    assert not any(r.reached for r in report.episodes)
+    assert not any(r.success for r in report.episodes)
 
 
 def _scene_with_world(maxgeom: int):
@@ -102,7 +104,7 @@ def _scene_with_world(maxgeom: int):
     model, data = env.physics.model.ptr, env.physics.data.ptr
     scene = mujoco.MjvScene(model, maxgeom=maxgeom)
     camera = mujoco.MjvCamera()
-    mujoco.mjv_updateScene(model, data, render.scene_option(), None, camera,
+    mujoco.mjv_updateScene(model, data, viz_scene.scene_option(tasks.reach_avoid.ReachAvoid.RENDER_GEOM_GROUPS), None, camera,
                            mujoco.mjtCatBit.mjCAT_ALL, scene)
     return scene
 
@@ -110,25 +112,25 @@ def _scene_with_world(maxgeom: int):
 def test_trail_geoms_are_added_and_capped_by_maxgeom():
     scene = _scene_with_world(maxgeom=1000)
     world = scene.ngeom
-    assert render.add_trail_to_scene(scene, [(0.0, 0.1 * i) for i in range(10)]) == 10
+    assert viz_scene.add_trail_to_scene(scene, [(0.0, 0.1 * i) for i in range(10)]) == 10
     assert scene.ngeom == world + 10  # 9 segments and the start marker
 
     scene = _scene_with_world(maxgeom=30)
     world = scene.ngeom
-    added = render.add_trail_to_scene(scene, [(0.01 * i, 0.0) for i in range(500)])
+    added = viz_scene.add_trail_to_scene(scene, [(0.01 * i, 0.0) for i in range(500)])
     assert scene.ngeom == scene.maxgeom and added == 30 - world
 
 
 def test_scene_option_shows_goal_and_obstacle_groups():
-    groups = render.scene_option().geomgroup
+    groups = viz_scene.scene_option(tasks.reach_avoid.ReachAvoid.RENDER_GEOM_GROUPS).geomgroup
     assert groups[4] and groups[5]
 
 
 def test_trail_thins_itself_and_keeps_its_start():
-    trail = render.Trail((0.0, 0.0))
+    trail = viz_scene.Trail((0.0, 0.0))
     for i in range(1, 3000):
         trail.add((0.06 * i, 0.0))
-    assert len(trail.points) <= render.MAX_TRAIL_POINTS
+    assert len(trail.points) <= viz_scene.MAX_TRAIL_POINTS
     assert trail.points[0] == (0.0, 0.0)
     assert trail.points[-1][0] > 0.9 * 0.06 * 2999 - 2 * trail.spacing
 

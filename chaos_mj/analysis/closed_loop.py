@@ -1,27 +1,4 @@
-"""Analysis of a learner on fixed reach-avoid layouts: the Lyapunov exponent of the whole
-system (paper Fig. 6d) and trajectories before/after learning (Fig. 6b, 6c).
-
-Fixed layouts (documented in docs/reproduction.md)
---------------------------------------------------
-The sensors see neither the walls nor any absolute position, so what the network sees is
-set by the layout *relative to the robot*. In the robot's frame (robot at the origin facing
-up, +y; +x to its right):
-
-* goal: at one of 8 bearings theta_k = k * 45 deg (counter-clockwise from straight ahead),
-  at distance R = r_robot + 2 r_obstacle + r_goal + 2 * clearance (7 m with the default sizes,
-  clearance 1.25 m): far enough for the obstacle to fit between robot and goal;
-* obstacle: one of 8 positions "between or near": a distance r_robot + r_obstacle + clearance
-  (3.25 m) along the robot->goal line, offset sideways (to the right when facing the goal) by
-  (j - 3.5) / 2 collision radii, j = 0..7, i.e. +-0.25, +-0.75, +-1.25, +-1.75 times
-  (r_obstacle + r_robot). The inner four block the straight path, the outer four do not.
-
-8 x 8 = 64 cases for the Lyapunov exponent; the trajectory plots use the 8 goal bearings with
-obstacle j = 4 (just right of the straight path, so reaching the goal means going round it).
-To place a case in the field, the whole relative layout is turned about the goal (which stays
-where the task puts it): by 0 deg if that leaves robot and obstacle `wall_margin` (3 m) of room
-to the walls (then the robot faces up in the field too, as in the paper's figure), else by the
-smallest multiple of 5 deg that does, else by the turn with the most room. A rigid turn
-changes no observation, only where the walls are (which the robot can bump into but not see).
+"""The Lyapunov exponent of the whole system, learner + task, on fixed layouts (Fig. 6d).
 
 Warm-up: the measurement starts from the learner's current state (weights and hidden state),
 on a copy. In each case the copy first acts `warmup_steps` (default 10) steps into the layout
@@ -37,20 +14,16 @@ import csv
 import dataclasses
 import math
 from pathlib import Path
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from chaos_mj.errors import UserError
+from chaos_mj.analysis.layouts import N_OBSTACLE_PLACES, Case, fixed_cases
 from chaos_mj.analysis.lyapunov import one_step_exponent
-from chaos_mj.training.episode import observation_vector, run_episode
+from chaos_mj.errors import UserError
+from chaos_mj.learners.protocol import ChaosProbe
+from chaos_mj.training.episode import Episode
 
-N_GOAL_BEARINGS = 8
-N_OBSTACLE_PLACES = 8
-TRAJECTORY_OBSTACLE = 4
-"""Obstacle place of the trajectory plots: a quarter collision radius right of the path."""
-FIELD_HALF_SIZE = 10.0
 LYAPUNOV_CSV = "lyapunov.csv"
 LYAPUNOV_COLUMNS = ("episode", "le_closed_loop", "le_network", "le_benettin",
                     "le_closed_loop_sd", "cases")
@@ -59,123 +32,11 @@ LYAPUNOV_COLUMNS = ("episode", "le_closed_loop", "le_network", "le_benettin",
 _FULL_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 
-# ---------------------------------------------------------------------------- fixed layouts
-
-class Case(NamedTuple):
-    """One fixed layout: robot-frame positions (robot at 0 facing +y) and its field Layout."""
-
-    bearing: int
-    """Index k of the goal bearing, theta_k = k * 45 deg counter-clockwise from ahead."""
-    obstacle: int
-    """Index j of the obstacle place."""
-    goal_rel: tuple[float, float]
-    obstacle_rel: tuple[float, float]
-    layout: object
-    """tasks.reach_avoid.Layout placing it in the field."""
-    turn: float
-    """Angle (rad) the relative layout was turned by to fit the field."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Sizes:
-    robot: float
-    obstacle: float
-    goal: float
-    goal_xy: tuple[float, float]
-
-    @classmethod
-    def of(cls, env) -> "Sizes":
-        physics = env.physics
-        gx, gy = env.task.config.goal_position
-        return cls(physics.robot_radius(), physics.obstacle_radius(), physics.goal_radius(),
-                   (float(gx), float(gy)))
-
-    @property
-    def collision(self) -> float:
-        """Centre distance at which robot and obstacle touch."""
-        return self.robot + self.obstacle
-
-
-def relative_positions(sizes: Sizes, bearing: int, obstacle: int, clearance: float = 1.25):
-    """Goal and obstacle centres in the robot's frame for case (bearing k, obstacle place j)."""
-    distance = sizes.robot + 2 * sizes.obstacle + sizes.goal + 2 * clearance
-    along = sizes.robot + sizes.obstacle + clearance
-    side = (obstacle - (N_OBSTACLE_PLACES - 1) / 2) / 2 * sizes.collision
-    theta = 2 * math.pi * bearing / N_GOAL_BEARINGS
-    ahead = np.array([-math.sin(theta), math.cos(theta)])  # unit vector robot -> goal
-    right = np.array([ahead[1], -ahead[0]])
-    goal = distance * ahead
-    obstacle_xy = along * ahead + side * right
-    return (float(goal[0]), float(goal[1])), (float(obstacle_xy[0]), float(obstacle_xy[1]))
-
-
-def _rotate(xy, angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    x, y = xy
-    return np.array([c * x - s * y, s * x + c * y])
-
-
-def _wall_room(xy, radius: float) -> float:
-    return FIELD_HALF_SIZE - radius - max(abs(xy[0]), abs(xy[1]))
-
-
-def place_in_field(sizes: Sizes, goal_rel, obstacle_rel, wall_margin: float = 3.0):
-    """(Layout, turn): the relative layout turned about the goal to fit inside the walls."""
-    from chaos_mj.tasks.reach_avoid import Layout
-
-    goal = np.array(sizes.goal_xy)
-    best = None
-    for step in sorted(range(-36, 36), key=lambda s: (abs(s), -s)):  # 0, +5, -5, +10, ...
-        turn = math.radians(5 * step)
-        robot = goal + _rotate(-np.asarray(goal_rel), turn)
-        obstacle = robot + _rotate(obstacle_rel, turn)
-        room = min(_wall_room(robot, sizes.robot), _wall_room(obstacle, sizes.obstacle))
-        if best is None or room > best[0]:
-            best = (room, turn, robot, obstacle)
-        if room >= wall_margin:
-            break
-    room, turn, robot, obstacle = best
-    if room <= 0:
-        raise UserError("the analysis layouts do not fit in the field with these task sizes "
-                        f"(obstacle radius {sizes.obstacle}, goal at {sizes.goal_xy})")
-    heading = math.atan2(math.sin(math.pi / 2 + turn), math.cos(math.pi / 2 + turn))
-    layout = Layout((float(robot[0]), float(robot[1])), heading,
-                    (float(obstacle[0]), float(obstacle[1])))
-    return layout, turn
-
-
-def fixed_cases(env, obstacles=range(N_OBSTACLE_PLACES), clearance: float = 1.25,
-                wall_margin: float = 3.0) -> list[Case]:
-    """The fixed layouts of the env's task: every goal bearing x the given obstacle places
-    (default all 8: the 64 Lyapunov cases), bearing-major order."""
-    sizes = Sizes.of(env)
-    cases = []
-    for k in range(N_GOAL_BEARINGS):
-        for j in obstacles:
-            goal_rel, obstacle_rel = relative_positions(sizes, k, j, clearance)
-            layout, turn = place_in_field(sizes, goal_rel, obstacle_rel, wall_margin)
-            cases.append(Case(k, j, goal_rel, obstacle_rel, layout, turn))
-    return cases
-
-
-def trajectory_cases(env) -> list[Case]:
-    """The 8 layouts of the trajectory plots (Fig. 6b, 6c): one per goal bearing."""
-    return fixed_cases(env, obstacles=(TRAJECTORY_OBSTACLE,))
-
-
 # ---------------------------------------------------------------------------- one system step
 
 def action_of(agent, u: np.ndarray) -> np.ndarray:
-    """The action the actor emits from internal state u: o = f(W_out f(u) + b_out).
-
-    Uses the learner's own `action_from_state(u)` when it has one; otherwise the output
-    layer of chaos_mj.kernels (f(u) = 1/(1+exp(-u)) - 0.5), read from the learner's arrays.
-    """
-    own = getattr(agent, "action_from_state", None)
-    if own is not None:
-        return np.asarray(own(u), dtype=np.float64)
-    x = 1.0 / (1.0 + np.exp(-u)) - 0.5
-    return 1.0 / (1.0 + np.exp(-(agent.W_out @ x + agent.b_out))) - 0.5
+    """The action the actor emits from internal state u (`ChaosProbe.action_from_state`)."""
+    return np.asarray(agent.action_from_state(u), dtype=np.float64)
 
 
 class Stepper:
@@ -197,7 +58,7 @@ class Stepper:
         self.task.before_step(action, self.physics)
         self.physics.step(self.n_sub_steps)
         self.task.after_step(self.physics)
-        return observation_vector(self.task.get_observation(self.physics))
+        return self.task.flat_observation(self.task.get_observation(self.physics))
 
 
 def closed_loop_map(agent, stepper: Stepper, physics_state: np.ndarray):
@@ -274,13 +135,11 @@ def _warm_up(probe, start_state: dict, env, case: Case, steps: int):
     or None if the episode ended during the warm-up."""
     probe.load_state_dict(start_state)
     env.task.fixed_layout = case.layout
-    ts = env.reset()
-    action = probe.begin_episode(observation_vector(ts.observation))
+    episode = Episode(env, probe, learn=False)
+    episode.start()
     for _ in range(steps):
-        ts = env.step(action)
-        action = probe.observe(ts.reward, observation_vector(ts.observation), ts.discount,
-                               ts.last(), learn=False)
-        if action is None:
+        episode.advance()
+        if episode.done:
             return None
     return probe.hidden_state()
 
@@ -306,6 +165,9 @@ def measure_lyapunov(agent, env, settings: LyapunovSettings = LyapunovSettings()
     `agent` is not changed (a copy acts the warm-ups). `env` is driven through the layouts,
     so it must be an environment of its own, never the training env.
     """
+    if not isinstance(agent, ChaosProbe):
+        raise UserError(f"{type(agent).__name__} has no recurrent state to perturb: the "
+                        "Lyapunov measures need a learner implementing ChaosProbe")
     cases = fixed_cases(env) if cases is None else cases
     probe = agent.copy()
     start_state = agent.state_dict()
@@ -381,10 +243,10 @@ class LyapunovMonitor:
         if not self.due(episode):
             return
         if self._env is None:
-            from chaos_mj.training import make_env
+            from chaos_mj.training import make_env  # imported here: training imports analysis' users
 
             self._env = make_env(self.run_config)
-            self.settings.validate(self._env.task.config.time_limit_steps)
+            self.settings.validate(self._env.task.time_limit_steps)
             self._cases = fixed_cases(self._env)
         result = measure_lyapunov(agent, self._env, self.settings, self._cases)
         path = Path(run_dir) / LYAPUNOV_CSV
@@ -416,66 +278,3 @@ def read_lyapunov(path) -> list[dict]:
                 for row in csv.DictReader(f)]
 
 
-# ---------------------------------------------------------------------------- trajectories
-
-@dataclasses.dataclass
-class Trajectory:
-    """One rollout (learn=False) from a fixed layout, in the robot's starting frame."""
-
-    bearing: int
-    path: np.ndarray
-    """(n, 2) robot centre, robot frame: start at (0, 0) facing +y."""
-    goal_rel: tuple[float, float]
-    obstacle_rel: tuple[float, float]
-    goal_radius: float
-    obstacle_radius: float
-    collision_radius: float
-    walls: np.ndarray
-    """(5, 2) corners of the walls' inner faces in the robot frame (closed polygon)."""
-    steps: int
-    reached: bool
-    contact_steps: int
-
-
-def rollout_trajectories(agent_state: dict, agent, env, cases: list[Case]) -> list[Trajectory]:
-    """Roll out the learner from `agent_state` (learn=False) once per case, each from the
-    same state, so rollouts from different checkpoints are comparable case by case."""
-    sizes = Sizes.of(env)
-    trajectories = []
-    for case in cases:
-        agent.load_state_dict(agent_state)
-        env.task.fixed_layout = case.layout
-        origin = np.array(case.layout.robot_xy)
-        to_robot_frame = -(case.layout.heading - math.pi / 2)
-        points = []
-
-        def record(env_, ts, action):
-            points.append(_rotate(env_.physics.robot_xy() - origin, to_robot_frame))
-
-        stats = run_episode(env, agent, learn=False, on_step=record)
-        corners = np.array([(-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1)]) * FIELD_HALF_SIZE
-        walls = np.array([_rotate(c - origin, to_robot_frame) for c in corners])
-        trajectories.append(Trajectory(
-            case.bearing, np.array(points), case.goal_rel, case.obstacle_rel, sizes.goal,
-            sizes.obstacle, sizes.collision, walls, stats.steps, stats.reached,
-            stats.contact_steps))
-    return trajectories
-
-
-def checkpoint_trajectories(checkpoint_path) -> tuple[int, list[Trajectory]]:
-    """(episode, trajectories) of a saved checkpoint on its run's task, 8 fixed layouts."""
-    from chaos_mj.training import checkpoints as checkpoint
-    from chaos_mj.training import load_agent, make_env
-
-    loaded = load_agent(checkpoint_path)
-    env = make_env(loaded.run_config)
-    state = checkpoint.load(checkpoint_path).agent_state
-    return loaded.episode, rollout_trajectories(state, loaded.agent, env, trajectory_cases(env))
-
-
-def summarise_trajectories(trajectories: list[Trajectory]) -> dict:
-    """Goals reached, mean steps, rollouts that touched the obstacle, and contact steps."""
-    return {"reached": sum(t.reached for t in trajectories), "cases": len(trajectories),
-            "mean_steps": float(np.mean([t.steps for t in trajectories])),
-            "touched": sum(t.contact_steps > 0 for t in trajectories),
-            "contact_steps": int(sum(t.contact_steps for t in trajectories))}

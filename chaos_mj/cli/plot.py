@@ -19,7 +19,7 @@ def add_arguments(parser):
 
 def plot_run(run_dir: Path, out: Path | None = None, trajectories: bool = True) -> list[Path]:
     """Write the run's figures into `out` (default the run directory); returns their paths."""
-    from chaos_mj.analysis import closed_loop as analysis
+    from chaos_mj.analysis import closed_loop as analysis, trajectories as rollouts_module
     from chaos_mj.training import checkpoints as checkpoint
     from chaos_mj.viz import plots
     from chaos_mj.training import read_metrics, read_run_config
@@ -48,7 +48,7 @@ def plot_run(run_dir: Path, out: Path | None = None, trajectories: bool = True) 
         panels = []
         for episode in picks:
             path = run_dir / "checkpoints" / f"ep{episode:06d}.npz"
-            _, rollouts = analysis.checkpoint_trajectories(path)
+            _, rollouts = rollouts_module.checkpoint_trajectories(path)
             panels.append((f"episode {episode}", rollouts))
         paths.append(plots.trajectories(panels, out / "trajectories.png",
                                           title=f"{config.run_name()}: fixed layouts, learn=False"))

@@ -28,6 +28,10 @@ def add_arguments(parser):
                      help="with --untrained: the run seed whose initial weights to use (0)")
     who.add_argument("--agent", default="chaotic", help="with --untrained: learner (chaotic)")
     who.add_argument("--preset", default="default", help="with --untrained: preset (default)")
+    who.add_argument("--task", default="reach_avoid",
+                     help="with --untrained: task name or MODULE:FUNCTION (reach_avoid)")
+    who.add_argument("--task-option", dest="task_options", action="append", default=[],
+                     metavar="NAME=VALUE", help="with --untrained: task option (repeatable)")
     who.add_argument("--compare-initial", action="store_true",
                      help="also render the run's untrained agent (same seed and config) on the "
                           "same layouts, one row above the trained one: before vs after learning")
@@ -35,18 +39,19 @@ def add_arguments(parser):
     where.add_argument("--episodes", default=None,
                        help=f"random layouts to render (default {DEFAULT_EPISODES})")
     where.add_argument("--layout-seed", default="0", help="seed of the random layouts (0)")
-    where.add_argument("--layout", nargs=5, action="append", default=[],
-                       metavar=("X", "Y", "HEADING_DEG", "OX", "OY"),
-                       help="a chosen start: robot at (X, Y) facing HEADING_DEG degrees, "
-                            "obstacle at (OX, OY); repeatable, replaces the random layouts")
+    where.add_argument("--layout", nargs="+", action="append", default=[], metavar="VALUE",
+                       help="a chosen start, as the task reads it (reach_avoid: X Y HEADING_DEG "
+                            "OX OY, the robot at (X, Y) facing HEADING_DEG degrees, the "
+                            "obstacle at (OX, OY)); repeatable, replaces the random layouts")
     where.add_argument("--max-steps", default=None,
                        help="cut each episode after this many control steps (task's limit)")
     look = parser.add_argument_group("video")
     look.add_argument("-o", "--output", type=Path,
                       help="video file (.mp4, .mkv or .mov; default videos/<run>-ep<N>.mp4)")
     look.add_argument("--gif", action="store_true", help="also write a GIF next to the video")
-    look.add_argument("--camera", default="top,follow",
-                      help="camera(s), comma-separated, side by side: top, follow (top,follow)")
+    look.add_argument("--camera", default=None,
+                      help="camera(s), comma-separated, side by side (default: the task's "
+                           "render cameras; reach_avoid: top,follow)")
     look.add_argument("--size", default="320x240", help="size of each camera panel, WxH (320x240)")
     look.add_argument("--fps", default="30", help="frames per second of the video (30)")
     look.add_argument("--every", default="2",
@@ -87,7 +92,9 @@ def _size(text: str) -> tuple[int, int]:
     return _integer(width, "--size width"), _integer(height, "--size height")
 
 
-def _cameras(text: str) -> tuple[str, ...]:
+def _cameras(text: str | None) -> tuple[str, ...] | None:
+    if text is None:
+        return None
     cameras = tuple(name.strip() for name in text.split(",") if name.strip())
     if not cameras:
         raise UserError(f"--camera needs at least one camera name, got {text!r}")
@@ -114,6 +121,7 @@ def video_options(args):
 def subjects(args) -> tuple[list, str]:
     """The rows of the video and a name for its default file."""
     from chaos_mj.viz.video import Subject
+    from chaos_mj.cli.train import parse_assignments
     from chaos_mj.training import RunConfig, load_agent, make_agent
 
     if args.untrained:
@@ -123,7 +131,9 @@ def subjects(args) -> tuple[list, str]:
             raise UserError("--compare-initial compares a trained run with its start; "
                             "it needs a run directory, not --untrained")
         seed = _integer(args.seed, "--seed", 0)
-        config = RunConfig(agent=args.agent, preset=args.preset, seed=seed).validate()
+        config = RunConfig(task=args.task, agent=args.agent, preset=args.preset, seed=seed,
+                           task_options=parse_assignments(args.task_options, "--task-option"),
+                           ).validate()
         label = f"untrained ({config.agent} {config.preset}, seed {seed})"
         return ([Subject(label, make_agent(config), config.task, dict(config.task_options))],
                 f"untrained-{config.agent}-{config.preset}-seed{seed}")
@@ -145,13 +155,13 @@ def subjects(args) -> tuple[list, str]:
 
 
 def layouts(args, subject) -> list:
-    from chaos_mj.viz.video import layout_from_numbers, random_layouts
+    from chaos_mj.viz.video import chosen_layout, random_layouts
 
     if args.layout:
         if args.episodes is not None:
             raise UserError("--layout gives the episodes; drop --episodes")
-        return [layout_from_numbers(*(_number(v, "--layout") for v in numbers))
-                for numbers in args.layout]
+        return [chosen_layout(subject.task_name, subject.task_options,
+                              [_number(v, "--layout") for v in values]) for values in args.layout]
     episodes = (DEFAULT_EPISODES if args.episodes is None
                 else _integer(args.episodes, "--episodes", 1))
     return random_layouts(subject.task_name, subject.task_options, episodes,
@@ -171,10 +181,10 @@ def run(args) -> int:
 
     def print_episode(results):
         for r in results:
-            outcome = "goal reached" if r.reached else "goal not reached"
+            facts = ", ".join(f"{name} {value:d}" for name, value in r.facts.items())
+            outcome = {True: "succeeded", False: "did not succeed", None: "ended"}[r.success]
             print(f"episode {r.episode}/{len(starts)}  {r.label}: {outcome} after {r.steps} "
-                  f"steps, return {r.ret:+.2f}, obstacle touched {r.contact_steps} steps",
-                  flush=True)
+                  f"steps, return {r.ret:+.2f}; {facts}", flush=True)
 
     report = render.render_episodes(rows, starts, output, options, gif=gif,
                                     on_episode=print_episode)

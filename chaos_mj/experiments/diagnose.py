@@ -37,11 +37,9 @@ import numpy as np
 
 from chaos_mj.training import checkpoints as checkpoint
 from chaos_mj.errors import UserError
-from chaos_mj.training.episode import observation_vector, run_episode
 from chaos_mj.training import load_agent, make_env, read_metrics
-from chaos_mj.tasks.reach_avoid import FIELD_HALF_SIZE
+from chaos_mj.training.episode import run_episode
 
-TOP_SPEED = 1.0  # m/s at a full command (README: 10 rad/s x 0.1 m wheels)
 PINNED_SPEED = 0.125  # a robot at a wall moving slower than this fraction of TOP_SPEED
 
 
@@ -53,32 +51,34 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
     env.task.random.seed(seed)  # the same layouts for every checkpoint
     gamma = agent.config.gamma
     reward = float(env.task.config.goal_reward)
+    top_speed = env.physics.top_speed()  # from the model: wheel radius x top wheel speed
+    half_size = env.task.arena(env.physics).half_size
     values, returns, forward, turn, speed, pinned, changes = [], [], [], [], [], [], []
     reached = steps = 0
     for _ in range(episodes):
         episode_values = []
 
         def record(env_, ts, action):
-            episode_values.append(agent.critic_value(observation_vector(ts.observation)))
+            episode_values.append(agent.critic_value(env_.task.flat_observation(ts.observation)))
             if action is None:
                 return
             physics = env_.physics
             fwd = float(action[0] + action[1]) / 2
             v = float(np.hypot(*physics.named.data.qvel["root"][:2]))
-            wall_gap = FIELD_HALF_SIZE - physics.robot_radius() - np.max(np.abs(physics.robot_xy()))
+            wall_gap = half_size - physics.robot_radius() - np.max(np.abs(physics.robot_xy()))
             at_wall = wall_gap < 0.1
             forward.append(abs(fwd))
             turn.append(abs(float(action[1] - action[0]) / 2))
-            speed.append(v / TOP_SPEED)
-            pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < PINNED_SPEED * TOP_SPEED))
+            speed.append(v / top_speed)
+            pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < PINNED_SPEED * top_speed))
 
         stats = run_episode(env, agent, learn=False, on_step=record)
-        reached += stats.reached
+        reached += bool(stats.success)
         steps += stats.steps
         changes.append(stats.mean_output_change)
         n = stats.steps  # values of s_0 .. s_{n-1}; s_n is terminal or the cut
         v = np.array(episode_values[:n])
-        g = reward * gamma ** (n - 1 - np.arange(n)) if stats.reached else np.zeros(n)
+        g = reward * gamma ** (n - 1 - np.arange(n)) if stats.success else np.zeros(n)
         values.append(v)
         returns.append(g)
     v, g = np.concatenate(values), np.concatenate(returns)

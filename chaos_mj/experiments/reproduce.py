@@ -48,33 +48,10 @@ class SeedJob:
     lyapunov_every: int
 
 
-def continue_run(source_dir: Path, run_dir: Path, config, hooks=()):
-    """Train a new run that starts from `source_dir`'s last checkpoint (learner state and
-    task generator) under `config` (e.g. changed task options). The new run's episodes count
-    from 0 again; config.json records where it started. Hooks also see its episode 0."""
-    from chaos_mj.training import checkpoints as checkpoint
-    from chaos_mj.training import make_agent, make_env, train
-
-    saved = checkpoint.load(checkpoint.latest(Path(source_dir) / "checkpoints"))
-    env = make_env(config)
-    agent = make_agent(config, env)
-    checkpoint.restore(saved, agent, env)
-    run_dir.mkdir(parents=True)
-    payload = {"run": config.to_dict(), "agent_config": agent.config.to_dict(),
-               "run_name": config.run_name(),
-               "started_from": {"run": os.path.relpath(source_dir, run_dir),
-                                "episode": saved.episode}}
-    (run_dir / "config.json").write_text(json.dumps(payload, indent=2) + "\n")
-    checkpoint.save(run_dir / "checkpoints", agent, env, episode=0, env_steps=0)
-    for hook in hooks:
-        hook(0, agent, env, run_dir)
-    return train(None, run_dir, resume=True, progress=False, hooks=hooks)
-
-
 def reproduce_seed(job: SeedJob) -> dict:
     """Both training phases and the trajectory rollouts of one seed; returns wall times."""
     from chaos_mj.analysis.closed_loop import LyapunovMonitor
-    from chaos_mj.training import train
+    from chaos_mj.training import start_from, train
 
     seed = job.learn.seed
     learn_dir, change_dir = job.seed_dir / "learn", job.seed_dir / "change"
@@ -85,7 +62,7 @@ def reproduce_seed(job: SeedJob) -> dict:
     learned = time.perf_counter()
     print(f"seed {seed}: learned in {learned - start:.0f} s; environment changed, "
           f"{job.change.episodes} more episodes", flush=True)
-    continue_run(learn_dir, change_dir, job.change,
+    start_from(learn_dir, change_dir, job.change,
                  hooks=(LyapunovMonitor(job.change, job.lyapunov_every),))
     changed = time.perf_counter()
     figure = _trajectories(seed, learn_dir, change_dir, job.seed_dir, job.figure_dir)
@@ -97,7 +74,7 @@ def reproduce_seed(job: SeedJob) -> dict:
 
 def _trajectories(seed, learn_dir, change_dir, seed_dir, figure_dir) -> str:
     """Roll out the checkpoints before/middle/after learning and before/after re-learning."""
-    from chaos_mj.analysis import closed_loop as analysis
+    from chaos_mj.analysis import closed_loop as analysis, trajectories as rollouts_module
     from chaos_mj.training import checkpoints as checkpoint
     from chaos_mj.viz import plots as figures
     from chaos_mj.viz import report
@@ -117,8 +94,8 @@ def _trajectories(seed, learn_dir, change_dir, seed_dir, figure_dir) -> str:
     summaries, panels = {}, []
     for key, run_dir, episode, label in picks:
         path = run_dir / "checkpoints" / f"ep{episode:06d}.npz"
-        _, rollouts = analysis.checkpoint_trajectories(path)
-        summaries[key] = {"episode": episode, **analysis.summarise_trajectories(rollouts)}
+        _, rollouts = rollouts_module.checkpoint_trajectories(path)
+        summaries[key] = {"episode": episode, **rollouts_module.summarise_trajectories(rollouts)}
         panels.append((label, rollouts))
     (seed_dir / report.TRAJECTORIES_JSON).write_text(json.dumps(summaries, indent=2) + "\n")
     name = f"trajectories_seed{seed}.png"

@@ -92,6 +92,16 @@ class RecurrentActorCritic:
         """Copy of the latest network outputs o_t."""
         return self.o.copy()
 
+    @property
+    def hidden_outputs(self) -> np.ndarray:
+        """The hidden outputs x_t, not copied (read only: per-step statistics)."""
+        return self.x
+
+    def action_from_state(self, state) -> np.ndarray:
+        """The network output o = f(W_out f(u) + b_out) of internal state u (noise excluded)."""
+        x = 1.0 / (1.0 + np.exp(-np.asarray(state, dtype=np.float64))) - 0.5
+        return 1.0 / (1.0 + np.exp(-(self.W_out @ x + self.b_out))) - 0.5
+
     def critic_value(self, obs) -> float:
         """V(obs) with the current critic weights (pure)."""
         h = np.empty(self.config.n_critic_hidden)

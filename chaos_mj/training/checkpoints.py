@@ -55,6 +55,8 @@ def save_snapshot(ckpt_dir: Path, snap: Snapshot) -> Path:
     tmp = ckpt_dir / f".ep{snap.episode:06d}.npz.tmp"
     with open(tmp, "wb") as f:
         np.savez(f, **arrays)
+        f.flush()
+        os.fsync(f.fileno())
     os.replace(tmp, path)
     return path
 

@@ -34,7 +34,8 @@ def block_means(values, block: int = 100) -> tuple[np.ndarray, np.ndarray]:
     return np.array(ends), np.array(means)
 
 
-def learning_curve(metrics: list[dict], path: Path, title: str = "", block: int = 100) -> Path:
+def learning_curve(metrics: list[dict], path: Path, title: str = "", block: int = 100,
+                   success_column: str | None = None) -> Path:
     """Fig. 6(a): steps to the goal per episode (grey) and the mean of each 100 (blue)."""
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     if metrics:

@@ -6,12 +6,13 @@ rendered into one row of panels, the path so far is drawn as a trail inside the 
 text overlay tells episode, step, reward so far and whether the goal was reached, and the
 frame goes straight to ffmpeg (frames are streamed, never collected in memory)::
 
-    subject = Subject("after learning", agent, "reach_avoid", {})
+    subject = Subject("after learning", agent, "reach_avoid", {})  # a task of the arena kind
     report = render_episodes([subject], random_layouts("reach_avoid", {}, 3), "out.mp4")
 
-A policy is anything with ``begin_episode(obs) -> action`` and
-``observe(reward, obs, discount, last, learn=False) -> action or None``; rendering always
-passes ``learn=False``, so it never changes a trained agent's weights.
+A policy is a `chaos_mj.learners.Learner` (``begin_episode``, ``observe``, ``last_td``,
+``last_output_change``); it steps through the one episode loop (`chaos_mj.training.episode`)
+with ``learn=False``, so rendering never changes a trained agent's weights. Layouts, cameras
+and the geom groups to show come from the task (`chaos_mj.tasks.base`).
 """
 
 from __future__ import annotations
@@ -24,67 +25,24 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-# Headless by default. MuJoCo and dm_control pick their OpenGL backend when first imported,
-# so this must run before either is (chaos_mj/__init__.py does the same; a user's own
-# MUJOCO_GL, e.g. osmesa or glfw, wins).
-os.environ.setdefault("MUJOCO_GL", "egl")
+from chaos_mj.viz.scene import (  # noqa: F401 (first: sets MUJOCO_GL before mujoco loads)
+    RenderBackendError, SceneRenderer, Trail, backend_error, draw_text_block, scene_option,
+)
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-from PIL import Image, ImageDraw, ImageFont  # noqa: E402
+from PIL import Image, ImageDraw  # noqa: E402
 
+from chaos_mj import tasks  # noqa: E402
 from chaos_mj.errors import UserError  # noqa: E402
-from chaos_mj.training.episode import observation_vector  # noqa: E402
+from chaos_mj.tasks.base import ArenaTask, success_fact  # noqa: E402
+from chaos_mj.training.episode import DivergedError, Episode  # noqa: E402
 
-DEFAULT_CAMERAS = ("top", "follow")
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov")
-GOAL_GROUP, OBSTACLE_GROUP = 4, 5  # tasks.reach_avoid's geom groups, hidden by default
 MIN_PANEL_SIDE = 64  # below this the overlay text does not fit
 
-TRAIL_RGBA = np.array([0.55, 0.15, 0.85, 1.0], dtype=np.float32)  # purple: not goal/obstacle
-START_RGBA = np.array([1.0, 1.0, 1.0, 1.0], dtype=np.float32)
-START_RADIUS = 0.15  # white sphere where the episode started
-TRAIL_HEIGHT = 0.03  # just above the floor, under the chassis
-TRAIL_SPACING = 0.05  # metres between trail points; turning on the spot adds none
-MAX_TRAIL_POINTS = 400
 
 WHITE, GREEN, RED, GREY = (255, 255, 255), (90, 255, 110), (255, 90, 80), (200, 200, 200)
-
-
-class RenderBackendError(UserError):
-    """No offscreen OpenGL context could be made (no EGL display, missing libraries, ...)."""
-
-
-def backend_error(exc: BaseException) -> RenderBackendError:
-    """One line naming the backend, what failed and how to fix it."""
-    wanted = os.environ.get("MUJOCO_GL", "")
-    what = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-    loaded = _loaded_backend()
-    if loaded and wanted.lower() in ("egl", "osmesa", "glfw") and wanted.lower() != loaded:
-        # mujoco was imported (and chose its backend) before MUJOCO_GL was set
-        return RenderBackendError(
-            f"cannot render offscreen: mujoco was imported with the {loaded} backend before "
-            f"MUJOCO_GL={wanted} took effect ({what}); set MUJOCO_GL=egl in the environment "
-            "or import chaos_mj before mujoco")
-    return RenderBackendError(
-        f"cannot render offscreen with MUJOCO_GL={wanted} ({what}); for headless rendering "
-        "install EGL and Mesa (apt-get install libegl1 libgl1-mesa-dri) and use MUJOCO_GL=egl, "
-        "or install OSMesa (apt-get install libosmesa6) and set MUJOCO_GL=osmesa")
-
-
-def _loaded_backend() -> str | None:
-    """The OpenGL backend mujoco's renderer actually loaded: "egl", "osmesa", "glfw"..."""
-    import sys
-
-    gl_context = sys.modules.get("mujoco.rendering.classic.gl_context")
-    module = getattr(getattr(gl_context, "GLContext", None), "__module__", "")
-    return module.rsplit(".", 1)[-1] if module.startswith("mujoco.") else None
-
-
-try:  # dm_control (imported by tasks) opens the EGL display at import time
-    import mujoco
-    from chaos_mj import tasks
-except Exception as _exc:  # ImportError: no display; RuntimeError: bad MUJOCO_GL; ...
-    raise backend_error(_exc) from None
 
 
 # ---------------------------------------------------------------------------- options
@@ -96,7 +54,8 @@ class VideoOptions:
     width: int = 320
     height: int = 240
     fps: float = 30.0
-    cameras: tuple[str, ...] = DEFAULT_CAMERAS
+    cameras: tuple[str, ...] | None = None
+    """Cameras side by side; None: the task's RENDER_CAMERAS."""
     every: int = 2
     """Render every k-th control step (the first and last step of an episode always)."""
     max_steps: int | None = None
@@ -112,7 +71,7 @@ class VideoOptions:
     every panel 2 to 3 times slower."""
 
     def validate(self) -> "VideoOptions":
-        if not self.cameras:
+        if self.cameras is not None and not self.cameras:
             raise UserError("give at least one camera")
         for name in ("width", "height"):
             value = getattr(self, name)
@@ -128,6 +87,14 @@ class VideoOptions:
         if not _is_number(self.hold_seconds) or not 0 <= self.hold_seconds <= 60:
             raise UserError(f"hold must be between 0 and 60 seconds, got {self.hold_seconds!r}")
         return self
+
+    def for_task(self, task) -> "VideoOptions":
+        """These options with the task's cameras filled in where none were given."""
+        if self.cameras is not None:
+            return self
+        if not task.RENDER_CAMERAS:
+            raise UserError(f"task {type(task).__name__} names no RENDER_CAMERAS: pass --camera")
+        return dataclasses.replace(self, cameras=tuple(task.RENDER_CAMERAS))
 
     def check_model(self, model) -> None:
         """Cameras exist and panels fit the model's offscreen buffer."""
@@ -169,6 +136,7 @@ def frames_for_episode(steps: int, every: int, hold_frames: int) -> int:
 def random_layouts(task_name: str, task_options: dict, count: int, seed: int = 0) -> list:
     """``count`` episode starts drawn by the task's own sampler from ``seed``."""
     env = load_env(task_name, task_options, seed=seed)
+    _arena_task(env)
     layouts = []
     for _ in range(count):
         env.reset()
@@ -176,27 +144,20 @@ def random_layouts(task_name: str, task_options: dict, count: int, seed: int = 0
     return layouts
 
 
-def layout_from_numbers(x: float, y: float, heading_deg: float, ox: float, oy: float):
-    """A chosen start: robot at (x, y) facing ``heading_deg`` degrees, obstacle at (ox, oy)."""
-    values = (x, y, heading_deg, ox, oy)
-    if not all(_is_number(v) for v in values):
-        raise UserError(f"a layout is five finite numbers X Y HEADING_DEG OX OY, got {values}")
-    return tasks.reach_avoid.Layout((float(x), float(y)), math.radians(heading_deg),
-                                    (float(ox), float(oy)))
+def chosen_layout(task_name: str, task_options: dict, values):
+    """A chosen start from numbers, as the task reads them (its LAYOUT_VALUES)."""
+    task = _arena_task(load_env(task_name, task_options)).task
+    try:
+        return task.layout_from_values(values)
+    except tasks.TaskError as exc:
+        raise UserError(str(exc)) from None
 
 
-def check_layout(layout, physics) -> None:
-    """Robot and obstacle inside the walls and apart, else the physics starts in a collision."""
-    half = tasks.reach_avoid.FIELD_HALF_SIZE
-    robot_r, obstacle_r = physics.robot_radius(), physics.obstacle_radius()
-    for what, (x, y), radius in (("robot", layout.robot_xy, robot_r),
-                                 ("obstacle", layout.obstacle_xy, obstacle_r)):
-        if max(abs(x), abs(y)) > half - radius:
-            raise UserError(f"layout puts the {what} at ({x:g}, {y:g}), outside the field "
-                            f"(|x|, |y| <= {half - radius:g})")
-    gap = math.dist(layout.robot_xy, layout.obstacle_xy)
-    if gap < robot_r + obstacle_r:
-        raise UserError(f"layout puts the robot inside the obstacle (centres {gap:.2f} apart)")
+def _arena_task(env):
+    if not isinstance(env.task, ArenaTask):
+        raise UserError(f"task {type(env.task).__name__} starts from no layouts: its episodes "
+                        "cannot be chosen or replayed side by side")
+    return env
 
 
 def load_env(task_name: str, task_options: dict, seed: int = 0):
@@ -225,8 +186,10 @@ class EpisodeResult:
     layout: Any
     steps: int
     ret: float
-    reached: bool
-    contact_steps: int
+    success: bool | None
+    """The task's success fact (None if it has none)."""
+    facts: dict
+    """{fact column: value} of the episode (`chaos_mj.tasks.base.Fact`)."""
 
 
 class _Rollout:
@@ -236,184 +199,63 @@ class _Rollout:
         self.subject = subject
         self.env = load_env(subject.task_name, subject.task_options)
         self.max_steps = max_steps
-        self.done = True
+        self.episode = None
 
     @property
     def physics(self):
         return self.env.physics
 
+    @property
+    def done(self) -> bool:
+        return self.episode is None or self.episode.done
+
+    @property
+    def steps(self) -> int:
+        return self.episode.steps
+
     def start(self, layout) -> None:
         self.env.task.fixed_layout = layout
-        ts = self.env.reset()
-        self.action = self.subject.policy.begin_episode(observation_vector(ts.observation))
-        self.steps, self.ret, self.contact_steps = 0, 0.0, 0
-        self.done = self.action is None
-        self.trail = Trail(self.physics.robot_xy())
+        self.episode = Episode(self.env, self.subject.policy, learn=False,
+                               max_steps=self.max_steps)
+        self.episode.start()
+        self.trail = Trail(self._robot_xy())
+
+    def _robot_xy(self):
+        return self.env.task.robot_pose(self.physics)[:2]
 
     def advance(self) -> None:
         if self.done:
             return
-        if not np.all(np.isfinite(self.action)):
-            raise UserError(f"{self.subject.label}: the policy gave a non-finite action "
-                            f"{np.asarray(self.action).tolist()} at step {self.steps}")
-        ts = self.env.step(self.action)
-        self.steps += 1
-        self.ret += ts.reward
-        self.contact_steps += bool(self.env.task.touching_obstacle)
-        last = ts.last() or (self.max_steps is not None and self.steps >= self.max_steps)
-        self.action = self.subject.policy.observe(
-            ts.reward, observation_vector(ts.observation), ts.discount, last, learn=False)
-        self.trail.add(self.physics.robot_xy())
-        self.done = last or self.action is None
-
-    @property
-    def reached(self) -> bool:
-        return bool(self.env.task.reached_goal)
+        try:
+            self.episode.advance()
+        except DivergedError as exc:
+            raise UserError(f"{self.subject.label}: the policy gave a {exc}") from None
+        self.trail.add(self._robot_xy())
 
     def result(self, episode: int) -> EpisodeResult:
-        return EpisodeResult(self.subject.label, episode, self.env.task.last_layout, self.steps,
-                             self.ret, self.reached, self.contact_steps)
+        e = self.episode
+        return EpisodeResult(self.subject.label, episode, self.env.task.last_layout, e.steps,
+                             e.ret, e.success(), e.facts())
 
 
-# ---------------------------------------------------------------------------- trail
-
-class Trail:
-    """The robot's path as points at least ``spacing`` apart, at most MAX_TRAIL_POINTS.
-
-    When full, every other point is dropped and the spacing doubles: older points keep
-    their places (no flicker from resampling) and the cost per frame stays bounded.
-    """
-
-    def __init__(self, start_xy, spacing: float = TRAIL_SPACING):
-        self.spacing = spacing
-        self.points = [(float(start_xy[0]), float(start_xy[1]))]
-
-    def add(self, xy) -> None:
-        if math.dist(self.points[-1], xy) >= self.spacing:
-            self.points.append((float(xy[0]), float(xy[1])))
-            if len(self.points) > MAX_TRAIL_POINTS:
-                self.points = self.points[::2]
-                self.spacing *= 2
-
-
-def add_trail_to_scene(scene, points_xy: Sequence, line_width: float = 3.0) -> int:
-    """Append the path as line segments and a start marker to ``scene``; returns geoms added.
-
-    Called after update_scene, which rebuilds the geom list each frame. Lines rather than
-    capsules: on llvmpipe a capsule costs about 0.3 ms to draw, a line almost nothing.
-    Never writes past scene.maxgeom: a path longer than the free geoms allow is thinned.
-    """
-    free = scene.maxgeom - scene.ngeom
-    if free < 1 or not points_xy:
-        return 0
-    points = np.empty((len(points_xy), 3))
-    points[:, :2] = points_xy
-    points[:, 2] = TRAIL_HEIGHT
-    _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, START_RGBA,
-              size=np.array([START_RADIUS, 0.0, 0.0]), pos=points[0])
-    free -= 1
-    if len(points) < 2 or free < 1:
-        return 1
-    if len(points) - 1 > free:  # keep both ends, drop evenly in between
-        points = points[np.linspace(0, len(points) - 1, free + 1).round().astype(int)]
-    line = mujoco.mjtGeom.mjGEOM_LINE
-    for start, end in zip(points[:-1], points[1:]):
-        mujoco.mjv_connector(_add_geom(scene, line, TRAIL_RGBA), line, line_width, start, end)
-    return len(points)  # segments + start marker
-
-
-_ZERO3, _EYE9 = np.zeros(3), np.eye(3).ravel()
-
-
-def _add_geom(scene, geom_type, rgba, size=_ZERO3, pos=_ZERO3):
-    geom = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(geom, geom_type, size, pos, _EYE9, rgba)
-    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-    scene.ngeom += 1
-    return geom
-
-
-# ---------------------------------------------------------------------------- rendering
-
-def scene_option() -> "mujoco.MjvOption":
-    """Default visibility plus geom groups 4 (goal) and 5 (obstacle), off in MuJoCo's default."""
-    option = mujoco.MjvOption()
-    option.geomgroup[GOAL_GROUP] = 1
-    option.geomgroup[OBSTACLE_GROUP] = 1
-    return option
-
-
-def open_renderer(model, width: int, height: int) -> "mujoco.Renderer":
-    """mujoco.Renderer, with a failure to get an OpenGL context as one clear line."""
-    try:
-        return mujoco.Renderer(model, height=height, width=width)
-    except ValueError as exc:  # size beyond the offscreen buffer (checked earlier too)
-        raise UserError(str(exc).splitlines()[0]) from None
-    except Exception as exc:  # mujoco.FatalError, GL errors: no usable context
-        raise backend_error(exc) from None
-
-
-class SceneRenderer:
-    """One offscreen renderer and scene for one physics, reused for every frame."""
-
-    def __init__(self, physics, options: VideoOptions):
-        self._model, self._data = physics.model.ptr, physics.data.ptr
-        self._options = options
-        # Read when the OpenGL context is made; a visual setting only, physics is unaffected.
-        self._model.vis.quality.offsamples = 4 if options.antialias else 0
-        self._renderer = open_renderer(self._model, options.width, options.height)
-        self._scene_option = scene_option()
-        self._pixels = {camera: np.empty((options.height, options.width, 3), np.uint8)
-                        for camera in options.cameras}
-        self._line_width = max(2.0, options.height / 80)  # pixels: 3 at 240 rows
-
-    def render(self, camera: str, trail_points=None) -> np.ndarray:
-        """The camera's view now; the returned buffer is reused by the next call."""
-        renderer = self._renderer
-        renderer.update_scene(self._data, camera=camera, scene_option=self._scene_option)
-        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self._options.shadows
-        if trail_points is not None:
-            add_trail_to_scene(renderer.scene, trail_points, self._line_width)
-        return renderer.render(out=self._pixels[camera])
-
-    def close(self) -> None:
-        self._renderer.close()
-
-
-# ---------------------------------------------------------------------------- overlay
-
-_FONTS: dict[int, Any] = {}
-
-
-def _font(size: int):
-    if size not in _FONTS:
-        try:
-            _FONTS[size] = ImageFont.load_default(size=size)  # scalable with FreeType
-        except (TypeError, ImportError, OSError):
-            _FONTS[size] = ImageFont.load_default()
-    return _FONTS[size]
-
-
-def draw_text_block(draw: ImageDraw.ImageDraw, xy, lines, size: int) -> None:
-    """Lines of (text, colour), outlined in black so they read on any background."""
-    font = _font(size)
-    x, y = xy
-    for text, colour in lines:
-        draw.text((x, y), text, fill=colour, font=font, stroke_width=max(1, size // 10),
-                  stroke_fill=(0, 0, 0))
-        y += int(size * 1.25)
-
-
-def status_lines(label: str, rollout: "_Rollout", episode: int, episodes: int) -> list:
-    lines = [(label, WHITE),
-             (f"episode {episode}/{episodes}  step {rollout.steps}", WHITE),
-             (f"reward so far {rollout.ret:+.2f}", WHITE)]
-    if rollout.contact_steps:
-        lines.append((f"touched obstacle {rollout.contact_steps} steps", RED))
-    if rollout.reached:
-        lines.append(("GOAL REACHED", GREEN))
+def status_lines(label: str, rollout: _Rollout, episode: int, episodes: int) -> list:
+    """The overlay of one row: who, where in the video, reward so far, and the episode's
+    facts as the task names them (a counted fact once it held, the success once reached)."""
+    e = rollout.episode
+    lines = [(label, WHITE), (f"episode {episode}/{episodes}  step {e.steps}", WHITE),
+             (f"reward so far {e.ret:+.2f}", WHITE)]
+    facts = e.facts()
+    for fact in e.fact_specs:
+        value = facts[fact.column]
+        if fact.counted and value:
+            lines.append((f"{fact.label} {value} steps", RED))
+        elif not fact.counted and value and not fact.success:
+            lines.append((fact.label.upper(), RED))
+    success = success_fact(e.fact_specs)
+    if success is not None and e.success():
+        lines.append((success.label.upper(), GREEN))
     elif rollout.done:
-        lines.append(("episode over, goal not reached", GREY))
+        lines.append(("episode over" + (f", {success.label}: no" if success else ""), GREY))
     return lines
 
 
@@ -525,11 +367,17 @@ def render_episodes(subjects: Sequence[Subject], layouts: Sequence, path, option
         raise UserError("nothing to render: give at least one subject and one layout")
     start = time.perf_counter()
     rollouts = [_Rollout(subject, options.max_steps) for subject in subjects]
+    options = options.for_task(rollouts[0].env.task)
     for rollout in rollouts:
         options.check_model(rollout.physics.model.ptr)
+        task = _arena_task(rollout.env).task
         for layout in layouts:
-            check_layout(layout, rollout.physics)
-    renderers = [SceneRenderer(rollout.physics, options) for rollout in rollouts]
+            try:
+                task.check_layout(layout, rollout.physics)
+            except tasks.TaskError as exc:
+                raise UserError(str(exc)) from None
+    renderers = [SceneRenderer(rollout.physics, options, rollout.env.task.RENDER_GEOM_GROUPS)
+                 for rollout in rollouts]
     compositor = _Compositor(len(rollouts), options)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,227 @@
+"""A run directory, as one object owning its files (CleanRL style: named by task, config, seed):
+
+    config.json            the RunConfig, the resolved learner config, the metrics' columns
+    metrics.csv            one row per finished episode; byte-identical for the same seed
+    timing.json            wall time per session (kept apart so metrics stay deterministic)
+    checkpoints/ep*.npz    every weight, trace, hidden state and generator state
+    learning_curve.png     steps to goal per episode and the mean of each 100 (paper Fig. 6a)
+
+Durability: metrics.csv is append-only. Rows are flushed and synced to disk before each
+checkpoint is written, and a resume truncates the file to the checkpoint's episode (never
+below it) before appending, so a crash at any moment loses at most the episodes since the
+last checkpoint. Every other file is replaced atomically (written to a temporary name,
+then renamed).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+from chaos_mj.errors import UserError
+from chaos_mj.training.config import RunConfig
+
+LEADING_COLUMNS = ("episode", "steps")
+TRAILING_COLUMNS = ("return", "mean_abs_td", "mean_output_change", "hidden_saturation",
+                    "env_steps")
+"""metrics.csv: episode, steps, the task's episode facts (in its order), then these."""
+_INT_COLUMNS = {"episode", "steps", "env_steps"}
+
+
+def metric_columns(facts) -> tuple[str, ...]:
+    return LEADING_COLUMNS + tuple(f.column for f in facts) + TRAILING_COLUMNS
+
+
+def atomic_write(path: Path, text: str) -> None:
+    """Write `text` to `path` through a temporary file and a rename (never half-written)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class RunDirectory:
+    """The files of one training run (see the module docstring)."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.config_path = self.path / "config.json"
+        self.metrics_path = self.path / "metrics.csv"
+        self.timing_path = self.path / "timing.json"
+        self.checkpoints = self.path / "checkpoints"
+
+    def __repr__(self) -> str:
+        return f"RunDirectory({str(self.path)!r})"
+
+    def holds_results(self) -> bool:
+        return self.path.is_dir() and any(p.exists() for p in (
+            self.config_path, self.metrics_path, self.checkpoints))
+
+    # ------------------------------------------------------------------ config.json
+    def read_payload(self) -> dict:
+        if not self.config_path.is_file():
+            raise UserError(f"{self.path} is not a run directory (no config.json)")
+        try:
+            payload = json.loads(self.config_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise UserError(f"{self.config_path} is not valid JSON ({exc})") from None
+        if not isinstance(payload, dict) or not isinstance(payload.get("run"), dict):
+            raise UserError(f"{self.config_path} is not a run config (no \"run\" mapping)")
+        return payload
+
+    def read_config(self) -> RunConfig:
+        try:
+            return RunConfig.from_dict(self.read_payload()["run"])
+        except TypeError as exc:
+            raise UserError(f"{self.config_path} is not a valid run config ({exc})") from None
+
+    def write_config(self, config: RunConfig, agent, facts, **extra) -> None:
+        payload = {"run": config.to_dict(), "agent_config": agent.config.to_dict(),
+                   "run_name": config.run_name(),
+                   "episode_facts": [list(fact) for fact in facts],
+                   "metrics_columns": list(metric_columns(facts)), **extra}
+        self.path.mkdir(parents=True, exist_ok=True)
+        atomic_write(self.config_path, json.dumps(payload, indent=2) + "\n")
+
+    def record_episode_target(self, episodes: int) -> None:
+        """On resume: write a raised `episodes` into config.json, keeping everything else
+        (a lower target never lowers the recorded one)."""
+        payload = self.read_payload()
+        if episodes > payload["run"].get("episodes", 0):
+            payload["run"]["episodes"] = episodes
+            atomic_write(self.config_path, json.dumps(payload, indent=2) + "\n")
+
+    def facts(self) -> list[tuple]:
+        """The task's episode facts as (column, counted, label, success), from config.json
+        (for a run written before they were recorded there: from its task)."""
+        payload = self.read_payload()
+        if "episode_facts" in payload:
+            return [tuple(fact) for fact in payload["episode_facts"]]
+        from chaos_mj.training.train import make_env
+
+        return [tuple(fact) for fact in make_env(self.read_config()).task.EPISODE_FACTS]
+
+    def success_column(self) -> str | None:
+        """The metrics column of the task's success fact (None if it has none)."""
+        return next((fact[0] for fact in self.facts() if len(fact) > 3 and fact[3]), None)
+
+    # ------------------------------------------------------------------ metrics.csv
+    def read_metrics(self) -> list[dict]:
+        """The metrics table as typed rows; one clear UserError if it is damaged."""
+        if not self.metrics_path.is_file():
+            raise UserError(f"{self.path} has no metrics.csv")
+        types = {fact[0]: (int if fact[1] else bool) for fact in self.facts()}
+        try:
+            with open(self.metrics_path, newline="") as f:
+                reader = csv.reader(f)
+                header = next(reader, None)
+                rows = list(reader)
+        except (UnicodeDecodeError, csv.Error) as exc:
+            raise UserError(f"{self.metrics_path} is damaged ({exc})") from None
+        if header is None:
+            return []
+        typed = []
+        for number, row in enumerate(rows, start=2):
+            if len(row) != len(header):
+                raise UserError(f"{self.metrics_path} line {number} is damaged: {len(row)} "
+                                f"values for {len(header)} columns")
+            try:
+                typed.append({column: _typed(value, types.get(column, float) if column not in
+                                             _INT_COLUMNS else int)
+                              for column, value in zip(header, row)})
+            except ValueError as exc:
+                raise UserError(f"{self.metrics_path} line {number} is damaged ({exc})") from None
+        return typed
+
+    def open_metrics(self, facts, keep_episodes: int):
+        """metrics.csv opened for appending, holding exactly the first `keep_episodes` rows:
+        a new file with its header, or an existing one truncated after that row (rows a
+        crash left after the checkpoint go; rows before it are never rewritten)."""
+        header = ",".join(metric_columns(facts)) + "\n"
+        if keep_episodes == 0 or not self.metrics_path.exists():
+            if keep_episodes:
+                raise UserError(f"{self.path} has no metrics.csv but a checkpoint at episode "
+                                f"{keep_episodes}")
+            f = open(self.metrics_path, "w", newline="")
+            f.write(header)
+            return f
+        with open(self.metrics_path, "rb") as f:
+            data = f.read()
+        lines = data.split(b"\n")
+        if lines[0].decode(errors="replace") + "\n" != header:
+            raise UserError(f"{self.metrics_path} does not have this run's columns")
+        complete = len(lines) - 2  # the last piece is "" or a row cut short
+        if complete < keep_episodes:
+            raise UserError(f"{self.metrics_path} has {complete} complete rows but the last "
+                            f"checkpoint is at episode {keep_episodes}")
+        keep = len(b"\n".join(lines[:keep_episodes + 1])) + 1
+        for number, line in enumerate(lines[1:keep_episodes + 1], start=1):
+            if not line.startswith(f"{number},".encode()):
+                raise UserError(f"{self.metrics_path} line {number + 1} is damaged (expected "
+                                f"episode {number})")
+        f = open(self.metrics_path, "r+b")
+        f.truncate(keep)
+        f.close()
+        return open(self.metrics_path, "a", newline="")
+
+    # ------------------------------------------------------------------ timing.json
+    def clock(self, resumed: bool) -> "SessionClock":
+        return SessionClock(self.timing_path, resumed)
+
+
+def _typed(value: str, kind: type):
+    if kind is bool:
+        if value not in ("0", "1"):
+            raise ValueError(f"{value!r} is not 0 or 1")
+        return value == "1"
+    if kind is int:
+        return int(value)
+    number = float(value)
+    if math.isinf(number):
+        raise ValueError(f"{value!r} is not finite")
+    return number
+
+
+def metric_line(row: dict, columns) -> str:
+    """One metrics.csv row: floats as their shortest round-trip text (deterministic, exact)."""
+    values = []
+    for column in columns:
+        value = row[column]
+        if isinstance(value, bool):
+            values.append("1" if value else "0")
+        elif isinstance(value, float):
+            values.append(repr(value))
+        else:
+            values.append(str(value))
+    return ",".join(values) + "\n"
+
+
+class SessionClock:
+    """Wall time of this training session, kept in timing.json after the earlier sessions'.
+
+    `record` rewrites the file with this session's time so far (at every checkpoint and at
+    the end), so a session that is killed keeps its time up to its last checkpoint, the point
+    a resume continues from. Returns the seconds elapsed."""
+
+    def __init__(self, path: Path, resumed: bool):
+        self.path, self.start, self.earlier = path, time.perf_counter(), []
+        if resumed and path.is_file():
+            try:
+                self.earlier = json.loads(path.read_text()).get("sessions", [])
+            except (json.JSONDecodeError, UnicodeDecodeError, AttributeError):
+                self.earlier = []
+
+    def record(self, metrics: list[dict]) -> float:
+        wall = time.perf_counter() - self.start
+        steps = metrics[-1]["env_steps"] if metrics else 0
+        session = {"wall_seconds": round(wall, 3), "episodes_total": len(metrics),
+                   "env_steps_total": steps}
+        atomic_write(self.path, json.dumps({"sessions": self.earlier + [session]}, indent=2) + "\n")
+        return wall

@@ -1,0 +1,113 @@
+"""The task interface: what the rest of chaos_mj reads from a task, and nothing else.
+
+A chaos_mj task is a dm_control ``base.Task`` (``initialize_episode``, ``get_observation``,
+``get_reward``, ``get_termination``, ``observation_spec``, ``action_spec``) built by a factory
+``factory(random=None, environment_kwargs=None, **options) -> control.Environment`` (a
+``SUITE`` entry, or any ``module:function``). Subclass `ChaosTask` and set or override:
+
+``flat_observation(observation) -> np.ndarray``
+    The learner's input vector. The default concatenates the observation's arrays in the
+    order of ``observation_spec()``; the learner is sized from those specs.
+``EPISODE_FACTS``
+    What an episode records besides its steps and return: a tuple of `Fact`. Each fact is a
+    column of a run's ``metrics.csv`` (in this order, after ``steps``). A *counted* fact is
+    the number of steps on which it held; an uncounted one whether it held after the last
+    step. One fact may be the episode's ``success`` (success rates are computed from it).
+``step_facts() -> tuple``
+    The facts' values after the latest step (or reset), in ``EPISODE_FACTS`` order.
+``time_limit_steps``
+    Control steps after which an episode is cut.
+``RENDER_GEOM_GROUPS``
+    Geom groups a render must show besides MuJoCo's default 0-2 (e.g. sensor-only objects).
+``RENDER_CAMERAS``
+    The model's cameras a video shows by default, side by side (the first for one view).
+
+Tasks whose episodes start from a *layout* of a flat arena (the reach-avoid family) also
+implement `ArenaTask`: the fixed-layout analysis (Lyapunov cases, trajectories) and chosen
+video starts use it. Training needs only the part above.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+from dm_control.suite import base
+
+
+class Fact(NamedTuple):
+    """One thing an episode records, e.g. whether the goal was reached."""
+
+    column: str
+    """Its column in metrics.csv."""
+    counted: bool
+    """True: the number of steps on which it held. False: whether it held at the end."""
+    label: str
+    """How overlays and reports name it ("goal reached", "touched obstacle")."""
+    success: bool = False
+    """This fact is the episode's success (at most one fact of a task)."""
+
+
+class Layout(NamedTuple):
+    """Where an episode of an arena task starts: robot position and heading, obstacle position."""
+
+    robot_xy: tuple[float, float]
+    heading: float
+    obstacle_xy: tuple[float, float]
+
+
+class Arena(NamedTuple):
+    """The sizes an analysis of an arena task needs (field frame, metres)."""
+
+    half_size: float
+    """The walls' inner faces are at x, y = +-half_size."""
+    robot_radius: float
+    goal_radius: float
+    obstacle_radius: float
+    goal_xy: tuple[float, float]
+
+
+class ChaosTask(base.Task):
+    """dm_control's Task plus the interface above; subclasses fill it in."""
+
+    EPISODE_FACTS: tuple[Fact, ...] = ()
+    RENDER_GEOM_GROUPS: tuple[int, ...] = ()
+    RENDER_CAMERAS: tuple[str, ...] = ()
+    time_limit_steps: int = 1000
+
+    def flat_observation(self, observation) -> np.ndarray:
+        """The observation's arrays, in ``observation_spec()`` order, as one new vector."""
+        return np.concatenate([np.ravel(observation[key]) for key in observation])
+
+    def step_facts(self) -> tuple:
+        """Values of ``EPISODE_FACTS`` after the latest step."""
+        return ()
+
+
+@runtime_checkable
+class ArenaTask(Protocol):
+    """A task that starts episodes from a `Layout` (the reach-avoid family)."""
+
+    fixed_layout: Layout | None
+    """Set to a Layout to start every following episode from it instead of at random."""
+    last_layout: Layout | None
+    """The layout the latest episode started from."""
+    LAYOUT_VALUES: tuple[str, ...]
+    """Names of the numbers `layout_from_values` takes (e.g. x y heading_deg ox oy)."""
+
+    def arena(self, physics) -> Arena:
+        """The arena's sizes."""
+
+    def robot_pose(self, physics) -> np.ndarray:
+        """(x, y, heading) of the robot in the field frame."""
+
+    def layout_from_values(self, values) -> Layout:
+        """A layout from numbers named by LAYOUT_VALUES (TaskError if ill-formed)."""
+
+    def check_layout(self, layout: Layout, physics) -> None:
+        """TaskError unless the layout is inside the walls and free of collisions."""
+
+
+def success_fact(facts: tuple[Fact, ...]) -> Fact | None:
+    """The fact that marks an episode's success, if the task has one."""
+    return next((fact for fact in facts if fact.success), None)
