@@ -16,28 +16,27 @@ import time
 from pathlib import Path
 
 
-from chaos_mj.training.episode import observation_vector
+from chaos_mj.training.episode import Episode
 from chaos_mj.training import RunConfig, make_agent, make_env
 
 
 def measure(env, agent, n_steps: int) -> tuple[float, float, int]:
+    """Seconds per step of env.step and of the learner's step, over n_steps of episodes."""
     env_time = learner_time = 0.0
     episodes = 0
-    ts = env.reset()
-    action = agent.begin_episode(env.task.flat_observation(ts.observation))
+    episode = Episode(env, agent, learn=True)
+    episode.start()
     for _ in range(n_steps):
         start = time.perf_counter()
-        ts = env.step(action)
+        ts = episode.env_step()
         middle = time.perf_counter()
-        action = agent.observe(ts.reward, env.task.flat_observation(ts.observation), ts.discount,
-                               ts.last())
+        episode.learner_step(ts)  # the task's flat observation + agent.observe
         end = time.perf_counter()
         env_time += middle - start
         learner_time += end - middle
-        if action is None:
+        if episode.done:
             episodes += 1
-            ts = env.reset()
-            action = agent.begin_episode(env.task.flat_observation(ts.observation))
+            episode.start()
     return env_time / n_steps, learner_time / n_steps, episodes
 
 

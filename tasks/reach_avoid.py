@@ -469,12 +469,13 @@ class ReachAvoid(ChaosTask):
         return 0.0 if self._reached else None
 
 
-@SUITE.add("benchmarking")
-def reach_avoid(random=None, environment_kwargs=None, **options) -> control.Environment:
-    """The paper's task; ``options`` are fields of ReachAvoidConfig."""
+def environment(task_class=None, random=None, environment_kwargs=None,
+                **options) -> control.Environment:
+    """A reach-avoid family environment: ``task_class`` (a ReachAvoid subclass, e.g. with
+    other sensors; default ReachAvoid) in the arena, with ``options`` of ReachAvoidConfig."""
     config = ReachAvoidConfig.from_options(**options)
     physics = load_physics(config)
-    task = ReachAvoid(config, random=random)
+    task = (task_class or ReachAvoid)(config, random=random)
     n_sub_steps = round(config.control_timestep / physics.timestep())
     if n_sub_steps < 1 or abs(n_sub_steps * physics.timestep() - config.control_timestep) > 1e-9:
         raise TaskError(f"control_timestep {config.control_timestep} must be a multiple of the "
@@ -487,3 +488,9 @@ def reach_avoid(random=None, environment_kwargs=None, **options) -> control.Envi
     kwargs = dict(legacy_step=False, **(environment_kwargs or {}))
     return control.Environment(physics, task, time_limit=time_limit, n_sub_steps=n_sub_steps,
                                **kwargs)
+
+
+@SUITE.add("benchmarking")
+def reach_avoid(random=None, environment_kwargs=None, **options) -> control.Environment:
+    """The paper's task; ``options`` are fields of ReachAvoidConfig."""
+    return environment(ReachAvoid, random, environment_kwargs, **options)

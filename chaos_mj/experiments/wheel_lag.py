@@ -21,9 +21,7 @@ import sys
 import numpy as np
 
 from chaos_mj import tasks
-from chaos_mj.tasks.reach_avoid import Layout
-
-WHEEL_JOINTS = ("left_wheel", "right_wheel")
+from chaos_mj.tasks.base import Layout
 
 
 def wheel_lag(steps: int, control_timestep: float, robot_xml: str | None) -> float:
@@ -34,8 +32,12 @@ def wheel_lag(steps: int, control_timestep: float, robot_xml: str | None) -> flo
     env.task.fixed_layout = Layout(robot_xy=(0.0, 0.0), heading=0.0, obstacle_xy=(8.0, -8.0))
     env.reset()
     model = env.physics.model
-    top = np.array([model.actuator_ctrlrange[model.name2id(name, "actuator"), 1]
-                    for name in ("left", "right")])
+    # Every velocity actuator of the robot, with its joint's speed and its top speed, read
+    # from the model; its command is the action of its side (the first half: left).
+    actuators = list(range(model.nu))
+    dofs = [model.jnt_dofadr[model.actuator_trnid[a, 0]] for a in actuators]
+    top = np.array([np.max(np.abs(model.actuator_ctrlrange[a])) for a in actuators])
+    side = np.array([0 if i < model.nu / 2 else 1 for i in actuators])
     rng = np.random.default_rng(0)
     errors = []
     for _ in range(steps):
@@ -43,8 +45,8 @@ def wheel_lag(steps: int, control_timestep: float, robot_xml: str | None) -> flo
         if env.step(command).last():
             env.reset()
             continue
-        speeds = env.physics.named.data.qvel[list(WHEEL_JOINTS)] / top
-        errors.append(speeds - 2.0 * command)
+        speeds = env.physics.data.qvel[dofs] / top
+        errors.append(speeds - 2.0 * command[side])
     return float(np.sqrt(np.mean(np.square(errors))))
 
 

@@ -79,6 +79,10 @@ class Episode:
 
     def advance(self):
         """One control step; returns its timestep. Raises DivergedError on a non-finite action."""
+        return self.learner_step(self.env_step())
+
+    def env_step(self):
+        """The first half of `advance`: apply the pending action to the env."""
         action = self.action
         if not all(map(math.isfinite, action)):
             raise DivergedError(f"non-finite action {np.asarray(action).tolist()} at step "
@@ -89,6 +93,10 @@ class Episode:
         facts = self._facts = self._step_facts()
         for i in self._counted:
             self._counts[i] += facts[i]
+        return ts
+
+    def learner_step(self, ts):
+        """The second half of `advance`: the learner observes the step and picks the next action."""
         last = ts.last() or (self.max_steps is not None and self.steps >= self.max_steps)
         agent = self.agent
         self.action = agent.observe(ts.reward, self._flatten(ts.observation), ts.discount,
