@@ -105,9 +105,23 @@ class ReachAvoidConfig:
             number(name, positive=True)
         for name in ("time_limit_steps", "n_cells", "rays_per_cell"):
             number(name, positive=True, integer=True)
+        limits = {"control_timestep": 10.0, "time_limit_steps": 1_000_000, "n_cells": 3600,
+                  "rays_per_cell": 100, "sensor_range": 1e4, "goal_radius": FIELD_HALF_SIZE}
+        for name, limit in limits.items():  # beyond these the model or the arrays blow up
+            if getattr(self, name) > limit:
+                raise TaskError(f"reach_avoid option {name} must be <= {limit:g}, "
+                                f"got {getattr(self, name)!r}")
         number("spawn_clearance")
         if self.spawn_clearance < 0:
             raise TaskError("reach_avoid option spawn_clearance must be >= 0")
+        # Room for the robot (radius <= 0.5 by the robot contract) and the obstacle with this
+        # clearance on each side: past this no layout can be placed.
+        if 2 * self.obstacle_radius + 4 * self.spawn_clearance + 1.0 > 2 * FIELD_HALF_SIZE:
+            raise TaskError(f"reach_avoid option spawn_clearance {self.spawn_clearance!r} leaves "
+                            "no room to place the robot and the obstacle in the field")
+        if self.robot_xml is not None and not isinstance(self.robot_xml, str):
+            raise TaskError(f"reach_avoid option robot_xml must be a path (a string), "
+                            f"got {self.robot_xml!r}")
         if self.reach_distance is not None:
             number("reach_distance", positive=True)
         try:
@@ -259,9 +273,10 @@ def load_physics(config: ReachAvoidConfig) -> Physics:
     try:
         physics = Physics.from_xml_string(ElementTree.tostring(scene, encoding="unicode"),
                                           assets={robot.name: robot.read_bytes()})
-    except Exception as exc:  # MuJoCo's XML errors are ValueErrors with several lines
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise TaskError(f"cannot load the reach_avoid model: {first}") from None
+    except Exception as exc:  # MuJoCo's XML errors: several lines, the last names the line
+        lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
+        raise TaskError("cannot load the reach_avoid model: "
+                        + ("; ".join(lines) if lines else type(exc).__name__)) from None
     _check_robot_contract(physics)
     return physics
 
@@ -380,10 +395,10 @@ class ReachAvoid(ChaosTask):
             obstacle=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="obstacle"))
 
     def before_step(self, action, physics: Physics) -> None:
-        try:
-            values = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TaskError(f"action must be two numbers (left, right), got {action!r}") from None
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "fiu":  # strings, bools, None and objects are no commands
+            raise TaskError(f"action must be two numbers (left, right), got {action!r}")
+        values = raw.astype(np.float64)
         if values.shape != (2,):
             raise TaskError(f"action must have shape (2,) (left, right), got shape {values.shape}")
         left, right = values.tolist()

@@ -40,13 +40,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except UserError as exc:
-        print(f"chaos-mj: error: {exc}", file=sys.stderr)
+    except UserError as exc:  # tasks' TaskError is one too
+        print(f"chaos-mj: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("chaos-mj: error: out of memory: the run's sizes (e.g. n_hidden, n_cells, "
+              "rays_per_cell) need more memory than this machine has", file=sys.stderr)
         return 2
     except ImportError as exc:
         # dm_control opens its OpenGL backend on import: no EGL here means no task at all.

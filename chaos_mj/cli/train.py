@@ -12,7 +12,9 @@ HELP = "train a learner on a task; writes config, metrics, checkpoints and the l
 
 
 def add_arguments(parser):
-    parser.add_argument("--task", default="reach_avoid", help="task name (default reach_avoid)")
+    parser.add_argument("--task", default="reach_avoid",
+                        help="task name, or MODULE:FUNCTION / FILE.py:FUNCTION for a task of "
+                             "your own (default reach_avoid)")
     parser.add_argument("--agent", default="chaotic", help="learner: chaotic (default) or noise")
     parser.add_argument("--preset", default="default",
                         help="named config of the learner (chaotic: default, paper; "
@@ -20,7 +22,8 @@ def add_arguments(parser):
     parser.add_argument("--set", dest="agent_options", action="append", default=[],
                         metavar="FIELD=VALUE", help="override a learner config field (repeatable)")
     parser.add_argument("--task-option", dest="task_options", action="append", default=[],
-                        metavar="NAME=VALUE", help="task option, e.g. obstacle_radius=2 (repeatable)")
+                        metavar="NAME=VALUE", help="task option, e.g. obstacle_radius=2 "
+                        "(repeatable; reach_avoid's: " + ", ".join(_task_option_names()) + ")")
     parser.add_argument("--config", type=Path, metavar="FILE",
                         help="JSON file with run fields (task, agent, preset, agent_options, ...)")
     parser.add_argument("--episodes", type=int, help="episodes to train (default 5000)")
@@ -35,6 +38,20 @@ def add_arguments(parser):
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the results in the run directory (only once the new run ends)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _task_option_names() -> list[str]:
+    """reach_avoid's options, read from its config dataclass without importing MuJoCo."""
+    import ast
+    import importlib.util
+
+    from pathlib import Path
+
+    tasks_dir = Path(importlib.util.find_spec("chaos_mj.tasks").origin).parent  # not imported
+    tree = ast.parse((tasks_dir / "reach_avoid.py").read_text())
+    config = next(node for node in tree.body
+                  if isinstance(node, ast.ClassDef) and node.name == "ReachAvoidConfig")
+    return [stmt.target.id for stmt in config.body if isinstance(stmt, ast.AnnAssign)]
 
 
 def parse_assignments(items: list[str], what: str) -> dict:
@@ -79,10 +96,12 @@ def run(args) -> int:
             if name not in fields or default != {"task": "reach_avoid", "agent": "chaotic",
                                                  "preset": "default"}[name]:
                 fields[name] = default
-        fields.setdefault("agent_options", {}).update(
-            parse_assignments(args.agent_options, "--set"))
-        fields.setdefault("task_options", {}).update(
-            parse_assignments(args.task_options, "--task-option"))
+        for name, items, flag in (("agent_options", args.agent_options, "--set"),
+                                  ("task_options", args.task_options, "--task-option")):
+            if not isinstance(fields.setdefault(name, {}), dict):
+                raise UserError(f"config file {args.config}: {name} must be a mapping of "
+                                f"NAME: VALUE, got {fields[name]!r}")
+            fields[name].update(parse_assignments(items, flag))
         for name in ("episodes", "seed", "checkpoint_every", "max_env_steps"):
             if getattr(args, name) is not None:
                 fields[name] = getattr(args, name)

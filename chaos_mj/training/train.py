@@ -106,7 +106,10 @@ def train(config: RunConfig | None, run_dir: str | os.PathLike, *, resume: bool 
         if episodes is not None:
             config = dataclasses.replace(config, episodes=max(episodes, config.episodes)
                                          ).validate()
-        return _train_in(run, config, progress, hooks, resume=True)
+        result = _train_in(run, config, progress, hooks, resume=True)
+        if run.path.name.endswith(".partial") and result.stopped != "interrupted":
+            result.run_dir = _replace_original(run.path)  # an --overwrite that was interrupted
+        return result
     if config is None:
         raise UserError("a new run needs a config")
     config.validate()
@@ -118,15 +121,40 @@ def train(config: RunConfig | None, run_dir: str | os.PathLike, *, resume: bool 
                             "continue it or --overwrite to replace it")
         staging = RunDirectory(run.path.with_name(run.path.name + ".partial"))
         shutil.rmtree(staging.path, ignore_errors=True)
-        result = _train_in(staging, config, progress, hooks, resume=False)
+        result = _new_run(staging, config, progress, hooks)
         if result.stopped == "interrupted":
-            print(f"interrupted: the partial run is in {staging.path}; {run.path} is unchanged")
+            print(f"interrupted: the partial run is in {staging.path}; {run.path} is unchanged "
+                  f"(chaos-mj train --resume {staging.path} finishes it and then replaces it)")
             return result
-        shutil.rmtree(run.path)
-        os.replace(staging.path, run.path)
-        result.run_dir = run.path
+        result.run_dir = _replace_original(staging.path)
         return result
-    return _train_in(run, config, progress, hooks, resume=False)
+    return _new_run(run, config, progress, hooks)
+
+
+def _new_run(run: RunDirectory, config: RunConfig, progress: bool, hooks) -> RunResult:
+    """A new run; if it fails before finishing an episode, the directory it made goes, so
+    the same command can run again (a later failure keeps the checkpoints it reached)."""
+    created = not run.path.exists()
+    try:
+        return _train_in(run, config, progress, hooks, resume=False)
+    except Exception:
+        if created and not _finished_an_episode(run):
+            shutil.rmtree(run.path, ignore_errors=True)
+        shutil.rmtree(run.path.with_name(f".{run.path.name}.creating"), ignore_errors=True)
+        raise
+
+
+def _finished_an_episode(run: RunDirectory) -> bool:
+    return any(episode > 0 for episode in checkpoints.episodes_saved(run.checkpoints))
+
+
+def _replace_original(staging: Path) -> Path:
+    """Move a finished `RUN.partial` onto RUN (the old run goes only now)."""
+    original = staging.with_name(staging.name[:-len(".partial")])
+    if original.exists():
+        shutil.rmtree(original)
+    os.replace(staging, original)
+    return original
 
 
 def start_from(source_dir, run_dir, config: RunConfig, hooks: tuple[Hook, ...] = ()) -> RunResult:
@@ -182,10 +210,9 @@ def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
         metrics = run.read_metrics()
         run.record_episode_target(config.episodes)
     else:
-        run.write_config(config, agent, facts)
+        _create(run, config, agent, env)
         episode, env_steps, metrics = 0, 0, []
-        metrics_file = run.open_metrics(facts, keep_episodes=0)
-        checkpoints.save(run.checkpoints, agent, env, episode=0, env_steps=0)
+        metrics_file = open(run.metrics_path, "a", newline="")
         for hook in hooks:
             hook(0, agent, env, run.path)
     success = run.success_column()
@@ -205,6 +232,8 @@ def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
                     stats = run_episode(env, agent, learn=True)
                 except DivergedError as exc:
                     raise _diverged(run, episode, str(exc)) from None
+                except UserError as exc:  # the task's TaskError: e.g. an unplaceable layout
+                    raise UserError(f"the task failed in episode {episode + 1}: {exc}") from None
                 if not agent.weights_finite():
                     raise _diverged(run, episode, "weights became NaN or inf")
                 episode += 1
@@ -240,6 +269,21 @@ def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
     plots.learning_curve(metrics, run.path / "learning_curve.png", title=config.run_name(),
                          success_column=success)
     return RunResult(run_dir=run.path, metrics=metrics, wall_time=wall, stopped=stopped)
+
+
+def _create(run: RunDirectory, config: RunConfig, agent, env) -> None:
+    """Make the run directory whole or not at all: config.json, the metrics header and the
+    episode-0 checkpoint are written in a hidden sibling that is renamed into place, so a
+    crash never leaves a half-made directory that blocks the same command."""
+    making = RunDirectory(run.path.with_name(f".{run.path.name}.creating"))
+    shutil.rmtree(making.path, ignore_errors=True)
+    making.write_config(config, agent, env.task.EPISODE_FACTS)
+    making.open_metrics(env.task.EPISODE_FACTS, keep_episodes=0).close()
+    checkpoints.save(making.checkpoints, agent, env, episode=0, env_steps=0)
+    if run.path.is_dir() and not any(run.path.iterdir()):
+        run.path.rmdir()  # an empty directory the user made: take its place
+    run.path.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(making.path, run.path)
 
 
 class _Checkpointer:
