@@ -1,8 +1,10 @@
 """MJCF models shipped with chaos_mj.
 
 A scene (``scene.xml``) is the reach-avoid arena; it includes a robot file
-(``two_wheeled.xml``). See ``assets/README.md`` for the robot contract that
-lets another robot file drop into the arena.
+(``two_wheeled.xml``). The robot contract that lets another robot file drop into the
+arena (body, geom, site, actuator and camera names, geom groups) is the comment at the
+top of ``two_wheeled.xml``; pass a variant with
+``tasks.load("reach_avoid", robot_xml="my_robot.xml")``.
 """
 
 from pathlib import Path

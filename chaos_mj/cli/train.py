@@ -82,7 +82,7 @@ def _from_file(path: Path) -> dict:
 
 
 def run(args) -> int:
-    from chaos_mj.training import RunConfig, default_run_dir, train
+    from chaos_mj.training import RunConfig, RunDirectory, default_run_dir, train
 
     if args.resume is not None:
         if args.run_dir or args.config or args.agent_options or args.task_options:
@@ -112,8 +112,10 @@ def run(args) -> int:
     metrics = result.metrics
     recent = metrics[-100:]
     if recent:
-        success = sum(r["reached"] for r in recent) / len(recent)
+        column = RunDirectory(result.run_dir).success_column()
+        success = ("" if column is None else
+                   f"success {sum(r[column] for r in recent) / len(recent):.2f}, ")
         steps = sum(r["steps"] for r in recent) / len(recent)
-        print(f"{result.run_dir}: {len(metrics)} episodes, last {len(recent)}: success "
-              f"{success:.2f}, mean steps {steps:.1f}; {result.wall_time:.1f} s")
+        print(f"{result.run_dir}: {len(metrics)} episodes, last {len(recent)}: {success}"
+              f"mean steps {steps:.1f}; {result.wall_time:.1f} s")
     return 130 if result.stopped == "interrupted" else 0

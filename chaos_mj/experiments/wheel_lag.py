@@ -9,7 +9,7 @@ prints the rms difference between each wheel's speed at the end of the step and 
 the step commanded, as a fraction of the top speed (the actuator's ctrlrange end). The
 robot's heading and position do not matter here; walls only stop it.
 
-The robot before commit ed49237 (0.1 s steps, 2 m/s top speed) is the current file with
+The earlier robot (0.1 s steps, 2 m/s top speed) is the current file with
 ctrlrange +-20 rad/s and ``--control-timestep 0.1``.
 """
 
