@@ -3,7 +3,8 @@
 Runs begin_episode + a few thousand observe() calls on random-but-fixed observations, after
 a warm-up run (numba compilation and caches excluded). Two kinds of observation: dense
 (every cell in [0, 1], the worst case) and sparse (about 6 % of cells lit, like the visual
-sensors). Usage: python scripts/bench_learner.py [--preset default] [--steps 5000]
+sensors). Usage: python scripts/bench_learner.py [--agent chaotic] [--preset default]
+[--steps 5000]
 """
 
 from __future__ import annotations
@@ -13,8 +14,7 @@ import time
 
 import numpy as np
 
-from chaos_mj.learners.chaotic.learner import ChaoticActorCritic
-from chaos_mj.learners.chaotic.config import PRESETS, preset
+from chaos_mj.learners import LEARNERS, Learner
 
 
 def observations(kind: str, n: int, n_inputs: int, seed: int = 0) -> np.ndarray:
@@ -25,7 +25,7 @@ def observations(kind: str, n: int, n_inputs: int, seed: int = 0) -> np.ndarray:
     return values
 
 
-def time_steps(agent: ChaoticActorCritic, obs: np.ndarray, rewards: np.ndarray) -> float:
+def time_steps(agent: Learner, obs: np.ndarray, rewards: np.ndarray) -> float:
     """Seconds per observe(), over one long episode on obs."""
     agent.begin_episode(obs[0])
     start = time.perf_counter()
@@ -36,18 +36,21 @@ def time_steps(agent: ChaoticActorCritic, obs: np.ndarray, rewards: np.ndarray) 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", default="default", choices=sorted(PRESETS))
+    parser.add_argument("--agent", default="chaotic", choices=sorted(LEARNERS))
+    parser.add_argument("--preset", default="default",
+                        help="the agent's preset (chaotic: default, paper; noise: default, bptt)")
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--repeats", type=int, default=5, help="timed runs of --steps each")
     parser.add_argument("--n-inputs", type=int, default=144)
     parser.add_argument("--n-outputs", type=int, default=2)
     args = parser.parse_args()
 
-    cfg = preset(args.preset)
-    agent = ChaoticActorCritic(cfg, args.n_inputs, args.n_outputs, seed=0)
+    spec = LEARNERS[args.agent]
+    cfg = spec.make_config(args.preset, {})
+    agent = spec.learner_class(cfg, args.n_inputs, args.n_outputs, seed=0)
     rewards = np.where(np.arange(args.steps) % 97 == 0, 0.8, 0.0)
     print(
-        f"learner {args.n_inputs} -> {cfg.n_hidden} -> {args.n_outputs} "
+        f"{args.agent} learner {args.n_inputs} -> {cfg.n_hidden} -> {args.n_outputs} "
         f"(critic hidden {cfg.n_critic_hidden}), preset {args.preset!r}, {args.steps} steps"
     )
     for kind in ("dense", "sparse"):

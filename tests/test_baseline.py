@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from chaos_mj.learners.chaotic.learner import ChaoticActorCritic
-from chaos_mj.learners.noise.learner import NoiseActorCritic, NoiseConfig, field_docs, preset
+from chaos_mj.learners.noise.config import NoiseConfig, field_docs, preset
+from chaos_mj.learners.noise.learner import NoiseActorCritic
 from chaos_mj.learners.chaotic.config import preset as chaotic_preset
 from chaos_mj.errors import UserError
 from chaos_mj.analysis.lyapunov import network_exponent, network_one_step_exponent

@@ -3,7 +3,17 @@
 Every learner implements `protocol.Learner` (and the recurrent ones `protocol.ChaosProbe`),
 has its own config dataclass (`from_dict`, `to_dict`, `replace`, a docstring per field) and
 named presets; one folder each (config, plain-numpy reference of its equations, numba
-kernels, the learner class). It is sized from the task's specs, never from task constants.
+kernels, the learner class). It is sized from the task's specs, never from task constants,
+and takes its action bounds from the action spec where that is bounded.
+
+Layout::
+
+    protocol.py        Learner, ChaosProbe: what training and analysis need of a learner
+    config.py          ConfigFields: typed, documented config dataclasses; presets
+    recurrent.py       RecurrentActorCritic: what both learners share (arrays, state dict, ...)
+    reference.py       plain-numpy reference of the shared parts (actor forward pass, critic)
+    shared_kernels.py  their numba fast path, and the array primitives
+    chaotic/, noise/   config.py, reference.py (the equations), kernels.py, learner.py
 """
 
 from __future__ import annotations
@@ -16,11 +26,12 @@ import numpy as np
 from chaos_mj.errors import UserError
 from chaos_mj.learners.chaotic import config as chaotic_config
 from chaos_mj.learners.chaotic.learner import ChaoticActorCritic
-from chaos_mj.learners.noise import learner as noise_learner
+from chaos_mj.learners.noise import config as noise_config
+from chaos_mj.learners.noise.learner import NoiseActorCritic
 from chaos_mj.learners.protocol import ChaosProbe, Learner
 
-__all__ = ["LEARNERS", "ChaosProbe", "Learner", "LearnerSpec", "build_learner", "learner_spec",
-           "sizes_from_specs"]
+__all__ = ["LEARNERS", "ChaosProbe", "Learner", "LearnerSpec", "bounds_from_spec", "build_learner",
+           "learner_spec", "sizes_from_specs"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,8 +50,7 @@ class LearnerSpec:
 
 LEARNERS: dict[str, LearnerSpec] = {
     "chaotic": LearnerSpec(ChaoticActorCritic, chaotic_config.AgentConfig, chaotic_config.PRESETS),
-    "noise": LearnerSpec(noise_learner.NoiseActorCritic, noise_learner.NoiseConfig,
-                         noise_learner.PRESETS),
+    "noise": LearnerSpec(NoiseActorCritic, noise_config.NoiseConfig, noise_config.PRESETS),
 }
 
 
@@ -58,7 +68,19 @@ def sizes_from_specs(observation_spec, action_spec) -> tuple[int, int]:
     return n_inputs, int(np.prod(action_spec.shape))
 
 
+def bounds_from_spec(action_spec) -> tuple[np.ndarray, np.ndarray] | None:
+    """(minimum, maximum) of a bounded dm_env action spec, flat, one entry per action
+    component; None for an unbounded spec (the learners then use [-0.5, 0.5])."""
+    if not (hasattr(action_spec, "minimum") and hasattr(action_spec, "maximum")):
+        return None
+    shape = tuple(action_spec.shape)
+    return tuple(np.broadcast_to(np.asarray(b, dtype=np.float64), shape).reshape(-1)
+                 for b in (action_spec.minimum, action_spec.maximum))
+
+
 def build_learner(name: str, config, observation_spec, action_spec, seed: int):
-    """The learner `name` with `config`, sized for a task's observation and action specs."""
+    """The learner `name` with `config`, sized for a task's observation and action specs, and
+    given the action spec's bounds if it has them."""
     n_inputs, n_outputs = sizes_from_specs(observation_spec, action_spec)
-    return learner_spec(name).learner_class(config, n_inputs, n_outputs, seed)
+    return learner_spec(name).learner_class(config, n_inputs, n_outputs, seed,
+                                            action_bounds=bounds_from_spec(action_spec))

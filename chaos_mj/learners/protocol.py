@@ -70,7 +70,8 @@ class ChaosProbe(Protocol):
 
     def action_from_state(self, state: np.ndarray) -> np.ndarray:
         """The network output of internal state u, o = f(W_out f(u) + b_out): the action
-        that state emits (noise excluded)."""
+        that state emits (noise excluded), turned into an action as the learner turns its
+        outputs (o itself at the default action bounds [-0.5, 0.5]). PURE."""
 
     @property
     def hidden_outputs(self) -> np.ndarray:

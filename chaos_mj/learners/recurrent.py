@@ -1,30 +1,97 @@
 """What every learner with a recurrent actor and the layered critic shares.
 
-`ChaoticActorCritic` (chaos_mj/agent.py) and `NoiseActorCritic` (chaos_mj/baseline.py) differ
-in how the actor explores and learns; their arrays' names, read-outs, the critic's value and
-the actor's pure dynamics (for Lyapunov measurements) are the same, and live here.
+`ChaoticActorCritic` (chaotic/learner.py) and `NoiseActorCritic` (noise/learner.py) differ in
+how the actor explores and learns; their arrays' names, construction, read-outs, the critic's
+value, the actor's pure dynamics (for Lyapunov measurements), the action bounds and the state
+dict are the same, and live here.
 
-A subclass sets, before using these methods: `config` (with `n_critic_hidden` and
-`critic_value_offset`), `n_inputs`, `n_outputs`, `_leak` (1/tau; 1 = no leak), the arrays
-named in its class attributes `ARRAYS` and `SCALARS`, and the arrays W_in, b_in, W_fb, W_out,
-b_out, u, x, o and critic_W_in, critic_b_in, critic_w_out, critic_b_out.
+Arrays live in two named tuples, the kernels' arguments: `self.actor` (of the subclass's
+`ACTOR` type) and `self.critic` (`shared_kernels.Critic`). Their field names are the state
+dict's keys; each is also a read-only attribute of the learner (``learner.W_out`` is
+``learner.actor.W_out``), so an array can be changed in place but never replaced, and the
+tuples never go stale.
+
+A subclass sets `ACTOR`, `SCALARS`, `EPISODE_BUFFERS`, `STATE_LABEL`, implements
+`_extra_shapes` (its arrays beyond the weights, u, x, o and the critic) and `_emit` (the
+action of network outputs o), and calls `RecurrentActorCritic.__init__`.
 """
 
 from __future__ import annotations
 
 import copy as _copy
+import operator
 
 import numpy as np
 
-from chaos_mj.learners.chaotic import kernels
 from chaos_mj.errors import UserError
+from chaos_mj.learners import shared_kernels
+from chaos_mj.learners.shared_kernels import Critic
+
+DEFAULT_ACTION_BOUNDS = (-0.5, 0.5)
+"""Action bounds when none are given: the range (-0.5, 0.5) of the network outputs."""
+
+
+def checked_action_bounds(bounds, n_outputs: int, finite: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) as float arrays of n_outputs entries (scalars broadcast), low < high;
+    non-finite bounds only if not `finite`. UserError otherwise."""
+    low, high = DEFAULT_ACTION_BOUNDS if bounds is None else bounds
+    try:
+        low, high = (np.array(np.broadcast_to(np.asarray(b, dtype=np.float64), (n_outputs,)))
+                     for b in (low, high))
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"action bounds must be numbers or {n_outputs} numbers each ({exc})"
+                        ) from None
+    if np.isnan(low).any() or np.isnan(high).any():
+        raise UserError("action bounds must not be NaN")
+    if finite and not (np.isfinite(low).all() and np.isfinite(high).all()):
+        raise UserError(f"this learner needs finite action bounds, got {low} .. {high}")
+    if not (low < high).all():
+        raise UserError(f"action bounds need low < high, got {low} .. {high}")
+    return low, high
 
 
 class RecurrentActorCritic:
+    ACTOR: type | None = None
+    """Named-tuple type of the actor's arrays (the kernels' first argument)."""
     ARRAYS: tuple[str, ...] = ()
-    """Names of the learner's arrays (the keys of its state dict)."""
+    """Names of the learner's arrays (the keys of its state dict): ACTOR's then Critic's fields."""
     SCALARS: tuple[str, ...] = ()
     """Names of its cached scalars, kept as 0-d arrays in the state dict."""
+    EPISODE_BUFFERS: tuple[str, ...] = ()
+    """Arrays zeroed at every episode start (traces, eligibilities, past-step buffers)."""
+    ROW_MAJOR: tuple[str, ...] = ()
+    """Arrays kept in C order (all others are column-major, for the kernels' inner loops)."""
+    FINITE_BOUNDS = True
+    """Whether the learner needs finite action bounds."""
+    STATE_LABEL = "agent state"
+    """How messages about a bad state dict name it."""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.ACTOR is None:
+            return
+        cls.ARRAYS = tuple(cls.ACTOR._fields) + tuple(Critic._fields)
+        for group, fields in (("actor", cls.ACTOR._fields), ("critic", Critic._fields)):
+            for name in fields:
+                setattr(cls, name, property(operator.attrgetter(f"{group}.{name}"),
+                                            doc=f"The array {name} (= self.{group}.{name})."))
+
+    def __init__(self, config, n_inputs: int, n_outputs: int, seed: int, action_bounds=None):
+        config.validate()
+        self.check_sizes(n_inputs, n_outputs, seed)
+        self.config = config
+        self.n_inputs = int(n_inputs)
+        self.n_outputs = int(n_outputs)
+        self.action_low, self.action_high = checked_action_bounds(action_bounds, self.n_outputs,
+                                                                  self.FINITE_BOUNDS)
+        arrays = self._initial_arrays(int(seed))
+        self.actor = self.ACTOR(**{name: arrays[name] for name in self.ACTOR._fields})
+        self.critic = Critic(**{name: arrays[name] for name in Critic._fields})
+        self.value = 0.0
+        self.last_td = 0.0
+        self.last_value = 0.0
+        self.last_output_change = 0.0
+        self.in_episode = False
 
     @staticmethod
     def check_sizes(n_inputs, n_outputs, seed) -> None:
@@ -35,19 +102,60 @@ class RecurrentActorCritic:
             if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
                 raise UserError(f"{name} must be a positive integer, got {n!r}")
 
+    # ------------------------------------------------------------------ construction
+    def _initial_arrays(self, seed: int) -> dict[str, np.ndarray]:
+        """All weights from one local generator ``default_rng(seed)``, in a fixed order:
+        W_in, W_fb, W_out, critic_W_in, critic_w_out (biases start at 0); everything else 0."""
+        cfg, n_in, n_out = self.config, self.n_inputs, self.n_outputs
+        n_h, n_c = cfg.n_hidden, cfg.n_critic_hidden
+        rng = np.random.default_rng(seed)  # local: the learner keeps no weight generator
+
+        def uniform(scale, shape):
+            return rng.uniform(-scale, scale, size=shape)
+
+        drawn = {
+            "W_in": uniform(cfg.input_weight_scale, (n_h, n_in)),
+            "W_fb": uniform(cfg.feedback_weight_scale, (n_h, n_h)),
+            "W_out": uniform(cfg.output_weight_scale, (n_out, n_h)),
+            "critic_W_in": uniform(cfg.critic_input_weight_scale, (n_c, n_in)),
+            "critic_w_out": uniform(cfg.critic_output_weight_scale, n_c),
+        }
+        arrays = {}
+        for name, shape in self._array_shapes().items():
+            # Column-major, so the kernels' inner loops run over contiguous memory; indexing
+            # is unchanged (W[j, i] is the weight from i to j).
+            arrays[name] = np.zeros(shape, order="C" if name in self.ROW_MAJOR else "F")
+            if name in drawn:
+                arrays[name][...] = drawn[name]
+        return arrays
+
+    def _array_shapes(self) -> dict[str, tuple[int, ...]]:
+        n_in, n_h, n_out = self.n_inputs, self.config.n_hidden, self.n_outputs
+        n_c = self.config.n_critic_hidden
+        return {
+            "W_in": (n_h, n_in), "b_in": (n_h,), "W_fb": (n_h, n_h),
+            "W_out": (n_out, n_h), "b_out": (n_out,),
+            "u": (n_h,), "x": (n_h,), "o": (n_out,),
+            **self._extra_shapes(),
+            "critic_W_in": (n_c, n_in), "critic_b_in": (n_c,),
+            "critic_w_out": (n_c,), "critic_b_out": (1,),
+            "elig_W_in": (n_c, n_in), "elig_b_in": (n_c,),
+            "elig_w_out": (n_c,), "elig_b_out": (1,),
+        }  # fmt: skip
+
+    def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
+        return {}
+
+    def _flat(self) -> tuple[tuple, tuple, tuple]:
+        """(actor, critic, params) as plain tuples, for the kernels' `*_flat` entry points."""
+        return tuple(self.actor), tuple(self.critic), tuple(self._params)
+
+    # ------------------------------------------------------------------ episode bookkeeping
     def _as_observation(self, obs) -> np.ndarray:
         s = np.ascontiguousarray(obs, dtype=np.float64)
         if s.shape != (self.n_inputs,):
             raise ValueError(f"observation must have shape ({self.n_inputs},), got {s.shape}")
         return s
-
-    def _kernel_arrays(self) -> tuple[np.ndarray, ...]:
-        """The learner's arrays in the order its kernels take them (the order of ARRAYS)."""
-        return tuple(getattr(self, name) for name in self.ARRAYS)
-
-    # ------------------------------------------------------------------ episode bookkeeping
-    EPISODE_BUFFERS: tuple[str, ...] = ()
-    """Arrays zeroed at every episode start (traces, eligibilities, past-step buffers)."""
 
     def _reset_for_episode(self) -> None:
         """Zero EPISODE_BUFFERS, and the hidden state too if `reset_hidden_each_episode`
@@ -88,17 +196,27 @@ class RecurrentActorCritic:
         return self.x.copy()
 
     @property
+    def hidden_outputs(self) -> np.ndarray:
+        """The hidden outputs x_t: a read-only view, not a copy (for per-step statistics);
+        it follows the learner's later steps."""
+        view = self.x.view()
+        view.flags.writeable = False
+        return view
+
+    @property
     def outputs(self) -> np.ndarray:
         """Copy of the latest network outputs o_t."""
         return self.o.copy()
 
+    def _emit(self, o: np.ndarray) -> np.ndarray:
+        """The action of network outputs o (noise excluded), a new array."""
+        raise NotImplementedError
+
     def critic_value(self, obs) -> float:
         """V(obs) with the current critic weights (pure)."""
         h = np.empty(self.config.n_critic_hidden)
-        return kernels.critic_value(
-            self.critic_W_in, self.critic_b_in, self.critic_w_out, self.critic_b_out,
-            self.config.critic_value_offset, self._as_observation(obs), h,
-        )  # fmt: skip
+        return shared_kernels.critic_value(self.critic, self.config.critic_value_offset,
+                                           self._as_observation(obs), h)
 
     # ------------------------------------------------------------------ dynamics (Lyapunov)
     def hidden_state(self) -> np.ndarray:
@@ -107,31 +225,35 @@ class RecurrentActorCritic:
         (the paper perturbs "the internal states of hidden neurons")."""
         return self.u.copy()
 
+    def _as_state(self, state) -> np.ndarray:
+        u = np.ascontiguousarray(state, dtype=np.float64)
+        if u.shape != self.u.shape:
+            raise ValueError(f"state must have shape {self.u.shape}, got {u.shape}")
+        return u
+
     def set_hidden_state(self, state) -> None:
         """Set the internal state u (and x = f(u) with it)."""
         u = np.array(state, dtype=np.float64)
         if u.shape != self.u.shape or not np.all(np.isfinite(u)):
             raise ValueError(f"hidden state must be {self.u.shape[0]} finite floats")
         self.u[:] = u
-        self.x[:] = kernels.hidden_outputs(u)
+        self.x[:] = shared_kernels.hidden_outputs(u)
 
     def dynamics_step(self, obs, state) -> tuple[np.ndarray, np.ndarray]:
         """PURE actor step from internal state `state` on input obs: (next state, network
-        output). Changes nothing in the agent (no traces, no learning, no noise drawn). From
-        state = hidden_state() it gives exactly the state and output that acting on obs gives.
-        """
-        u = np.ascontiguousarray(state, dtype=np.float64)
-        if u.shape != self.u.shape:
-            raise ValueError(f"state must have shape {self.u.shape}, got {u.shape}")
-        return kernels.actor_dynamics(
-            self.W_in, self.b_in, self.W_fb, self.W_out, self.b_out, self._leak,
-            self._as_observation(obs), u,
-        )  # fmt: skip
+        output o). Changes nothing in the learner (no traces, no learning, no noise drawn).
+        From state = hidden_state() it gives exactly the state and output that acting on obs
+        gives."""
+        return shared_kernels.actor_dynamics(self.actor, self._leak, self._as_observation(obs),
+                                             self._as_state(state))
+
+    def action_from_state(self, state) -> np.ndarray:
+        """The action internal state u emits, noise excluded: the network output
+        o = f(W_out f(u) + b_out), as the learner turns outputs into actions (`_emit`: the
+        output itself at the default bounds [-0.5, 0.5]). Pure."""
+        return self._emit(shared_kernels.output_of_state(self.actor, self._as_state(state)))
 
     # ------------------------------------------------------------------ saving
-    STATE_LABEL = "agent state"
-    """How messages about a bad state dict name it."""
-
     def _shape_hint(self) -> str:
         """What a shape mismatch in a state dict depends on (appended to the message)."""
         return (f"(n_inputs={self.n_inputs}, n_hidden={self.config.n_hidden}, "
@@ -147,9 +269,11 @@ class RecurrentActorCritic:
     def _checked_state(self, d: dict, extra_keys: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
         """The arrays and scalars of state dict `d` as float arrays, after checking keys
         (`extra_keys` are further keys the subclass reads itself), shapes and finiteness;
-        UserError on the first problem, before anything in the agent changes."""
+        UserError on the first problem, before anything in the learner changes."""
         label = self.STATE_LABEL
-        expected = {**self._array_shapes(), **{name: () for name in self.SCALARS}}
+        shapes = self._array_shapes()
+        expected = {**{name: shapes[name] for name in self.ARRAYS},
+                    **{name: () for name in self.SCALARS}}
         missing = sorted((set(expected) | set(extra_keys)) - set(d))
         unexpected = sorted(set(d) - set(expected) - set(extra_keys))
         if missing or unexpected:
@@ -192,3 +316,4 @@ class RecurrentActorCritic:
         return all(np.all(np.isfinite(getattr(self, name))) for name in self.ARRAYS) and all(
             np.isfinite(getattr(self, name)) for name in self.SCALARS
         )
+

@@ -1,11 +1,17 @@
 """The learner: a chaotic actor (ChNN) with causality traces, and a layered TD critic.
 
-It sees an observation vector and returns an action vector in (-0.5, 0.5); it knows nothing
-of MuJoCo. All the arithmetic lives in `chaos_mj.kernels` (one numba call per step); this
+It sees an observation vector and returns an action vector; it knows nothing of MuJoCo. The
+equations are `chaos_mj.learners.chaotic.reference` (plain numpy, the specification); the
+arithmetic runs in `chaos_mj.learners.chaotic.kernels` (numba, one call per step). This
 module holds the arrays, builds the initial weights, and saves/restores everything.
 
+Actions: the network outputs o_t lie in (-0.5, 0.5). With the default action bounds
+[-0.5, 0.5] (those of the reach_avoid task) the action is o_t itself; with other bounds
+[low, high] (finite, per output) it is o_t mapped linearly onto them,
+a_t = low + (o_t + 0.5) (high - low). Learning only ever sees o_t.
+
 Randomness: every weight is drawn at construction from ``np.random.default_rng(seed)``, a
-local generator that is then dropped. After construction the agent never draws a random
+local generator that is then dropped. After construction the learner never draws a random
 number: its exploration is the network's own chaotic dynamics (Shibata & Goto, RLDM 2017).
 
 Typical loop::
@@ -22,19 +28,9 @@ from __future__ import annotations
 import numpy as np
 
 from chaos_mj.learners.chaotic import kernels
-from chaos_mj.learners.recurrent import RecurrentActorCritic
 from chaos_mj.learners.chaotic.config import AgentConfig
-
-# Arrays of the agent, by role. Their names are the keys of `state_dict()`.
-_ACTOR_WEIGHTS = ("W_in", "b_in", "W_fb", "W_out", "b_out")
-_ACTOR_TRACES = ("C_in", "c_b_in", "C_out", "c_b_out")
-_ACTOR_STATE = ("u", "x", "o")  # internal state, hidden outputs, previous outputs
-_CRITIC_WEIGHTS = ("critic_W_in", "critic_b_in", "critic_w_out", "critic_b_out")
-_CRITIC_ELIGIBILITY = ("elig_W_in", "elig_b_in", "elig_w_out", "elig_b_out")
-_ARRAYS = _ACTOR_WEIGHTS + _ACTOR_TRACES + _ACTOR_STATE + _CRITIC_WEIGHTS + _CRITIC_ELIGIBILITY
-# Scalars kept as 0-d arrays in the state dict. `value` is the cached V(s_t) of the last
-# observation acted on, needed by the next TD; `in_episode` is 1.0 between begin and last.
-_SCALARS = ("value", "last_td", "last_value", "last_output_change", "in_episode")
+from chaos_mj.learners.chaotic.kernels import ChaoticActor, ChaoticParams
+from chaos_mj.learners.recurrent import RecurrentActorCritic
 
 
 class ChaoticActorCritic(RecurrentActorCritic):
@@ -42,75 +38,35 @@ class ChaoticActorCritic(RecurrentActorCritic):
 
     Public read-outs after each step: `last_td`, `last_value` (critic's V of the latest
     observation: after the update when the agent acted on it, before it on the last step),
-    `last_output_change` (mean |o_t - o_{t-1}|), `hidden` (copy of x), `outputs` (copy of o),
-    `in_episode`. `value` is the cached V(s_t) that the next TD subtracts.
+    `last_output_change` (mean |o_t - o_{t-1}|), `hidden` (copy of x), `hidden_outputs`
+    (read-only x), `outputs` (copy of o), `last_action`, `in_episode`. `value` is the cached
+    V(s_t) that the next TD subtracts. Arrays: `actor` (W_in, b_in, W_fb, W_out, b_out,
+    traces C_in, c_b_in, C_out, c_b_out, state u, x, o) and `critic`, also readable by name.
     """
 
-    ARRAYS = _ARRAYS
-    SCALARS = _SCALARS
-    EPISODE_BUFFERS = _ACTOR_TRACES + _CRITIC_ELIGIBILITY
+    ACTOR = ChaoticActor
+    # Scalars kept as 0-d arrays in the state dict. `value` is the cached V(s_t) of the last
+    # observation acted on, needed by the next TD; `in_episode` is 1.0 between begin and last.
+    SCALARS = ("value", "last_td", "last_value", "last_output_change", "in_episode")
+    EPISODE_BUFFERS = ("C_in", "c_b_in", "C_out", "c_b_out",
+                       "elig_W_in", "elig_b_in", "elig_w_out", "elig_b_out")
 
-    def __init__(self, config: AgentConfig, n_inputs: int, n_outputs: int, seed: int):
-        config.validate()
-        self.check_sizes(n_inputs, n_outputs, seed)
-        self.config = config
-        self.n_inputs = int(n_inputs)
-        self.n_outputs = int(n_outputs)
+    def __init__(self, config: AgentConfig, n_inputs: int, n_outputs: int, seed: int,
+                 action_bounds=None):
+        """`action_bounds`: (low, high), numbers or one per output; default (-0.5, 0.5)."""
+        super().__init__(config, n_inputs, n_outputs, seed, action_bounds)
         self._leak = 1.0 / config.tau
-        self._decay = config.gamma * config.critic_lambda
-        self._init_arrays(seed)
-        self.value = 0.0
-        self.last_td = 0.0
-        self.last_value = 0.0
-        self.last_output_change = 0.0
-        self.in_episode = False
+        self._params = ChaoticParams(
+            leak=self._leak, decay=config.gamma * config.critic_lambda,
+            critic_value_offset=config.critic_value_offset, actor_eta=config.actor_eta,
+            actor_bias_eta_scale=config.actor_bias_eta_scale, critic_eta=config.critic_eta,
+            critic_bias_eta_scale=config.critic_bias_eta_scale, gamma=config.gamma)
+        self._outputs_are_actions = bool(np.all(self.action_low == -0.5)
+                                         and np.all(self.action_high == 0.5))
 
-    # ------------------------------------------------------------------ construction
-    def _init_arrays(self, seed: int) -> None:
-        """Draw all weights from one local generator, in a fixed order; zero the rest.
-
-        Order: W_in, W_fb, W_out, critic W_in, critic w_out (all biases start at 0).
-        """
-        cfg, n_in, n_h, n_out, n_c = (
-            self.config,
-            self.n_inputs,
-            self.config.n_hidden,
-            self.n_outputs,
-            self.config.n_critic_hidden,
-        )
-        rng = np.random.default_rng(seed)  # local: the agent keeps no generator
-
-        def uniform(scale, shape):
-            return rng.uniform(-scale, scale, size=shape)
-
-        drawn = {
-            "W_in": uniform(cfg.input_weight_scale, (n_h, n_in)),
-            "W_fb": uniform(cfg.feedback_weight_scale, (n_h, n_h)),  # never trained
-            "W_out": uniform(cfg.output_weight_scale, (n_out, n_h)),
-            "critic_W_in": uniform(cfg.critic_input_weight_scale, (n_c, n_in)),
-            "critic_w_out": uniform(cfg.critic_output_weight_scale, n_c),
-        }
-        for name, shape in self._array_shapes().items():
-            # Column-major, so the kernels' inner loops run over contiguous memory; indexing
-            # is unchanged (W[j, i] is the weight from i to j).
-            array = np.zeros(shape, order="F")
-            if name in drawn:
-                array[...] = drawn[name]
-            setattr(self, name, array)
-
-    def _array_shapes(self) -> dict[str, tuple[int, ...]]:
+    def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
         n_in, n_h, n_out = self.n_inputs, self.config.n_hidden, self.n_outputs
-        n_c = self.config.n_critic_hidden
-        return {
-            "W_in": (n_h, n_in), "b_in": (n_h,), "W_fb": (n_h, n_h),
-            "W_out": (n_out, n_h), "b_out": (n_out,),
-            "C_in": (n_h, n_in), "c_b_in": (n_h,), "C_out": (n_out, n_h), "c_b_out": (n_out,),
-            "u": (n_h,), "x": (n_h,), "o": (n_out,),
-            "critic_W_in": (n_c, n_in), "critic_b_in": (n_c,),
-            "critic_w_out": (n_c,), "critic_b_out": (1,),
-            "elig_W_in": (n_c, n_in), "elig_b_in": (n_c,),
-            "elig_w_out": (n_c,), "elig_b_out": (1,),
-        }  # fmt: skip
+        return {"C_in": (n_h, n_in), "c_b_in": (n_h,), "C_out": (n_out, n_h), "c_b_out": (n_out,)}
 
     # ------------------------------------------------------------------ acting and learning
     def begin_episode(self, obs) -> np.ndarray:
@@ -118,9 +74,9 @@ class ChaoticActorCritic(RecurrentActorCritic):
         if `reset_hidden_each_episode`), act on obs0, cache V(obs0). Returns the action."""
         s = self._as_observation(obs)
         self._reset_for_episode()
-        value, change = kernels.act_and_evaluate(*self._kernel_arrays(), *self._act_params(), s)
+        value, change = kernels.act_and_evaluate_flat(*self._flat(), s)
         self._episode_begun(value, change)
-        return self.o.copy()
+        return self._emit(self.o)
 
     def observe(self, reward: float, obs, discount: float, last: bool, learn: bool = True):
         """The environment's answer to the last action: TD, learn, act on obs (unless last).
@@ -133,27 +89,24 @@ class ChaoticActorCritic(RecurrentActorCritic):
         """
         self._check_in_episode()
         s = self._as_observation(obs)
-        td, value_next, new_value, change = kernels.observe_step(
-            *self._kernel_arrays(),
-            *self._act_params(),
-            self.config.actor_eta,
-            self.config.actor_bias_eta_scale,
-            self.config.critic_eta,
-            self.config.critic_bias_eta_scale,
-            self.config.gamma,
-            self.value,
-            float(reward),
-            s,
-            float(discount),
-            bool(last),
-            bool(learn),
-        )
+        td, value_next, new_value, change = kernels.observe_step_flat(
+            *self._flat(), self.value, float(reward), s, float(discount), bool(last),
+            bool(learn))
         if not self._observed(td, last, value_next, new_value, change):
             return None
-        return self.o.copy()
+        return self._emit(self.o)
 
-    def _act_params(self) -> tuple[float, float, float]:
-        return self._leak, self._decay, self.config.critic_value_offset
+    def _emit(self, o: np.ndarray) -> np.ndarray:
+        """The action of outputs o: o itself (a copy) at bounds [-0.5, 0.5], else
+        low + (o + 0.5) (high - low)."""
+        if self._outputs_are_actions:
+            return o.copy()
+        return self.action_low + (o + 0.5) * (self.action_high - self.action_low)
+
+    @property
+    def last_action(self) -> np.ndarray:
+        """The latest action: the outputs o_t, mapped onto the action bounds."""
+        return self._emit(self.o)
 
     # ------------------------------------------------------------------ saving
     def state_dict(self) -> dict[str, np.ndarray]:
