@@ -39,6 +39,9 @@ def chaos_mj(*argv, kill_after=None):
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("reference") / "run"
+    # A first process compiles numba's kernels into its cache; time the run after that, so
+    # the kill moments fall inside the runs that follow.
+    chaos_mj("--quiet", "--episodes", "1", "--run-dir", str(run_dir.with_name("warm-up")))
     start = time.perf_counter()
     chaos_mj(*ARGS, "--run-dir", str(run_dir))
     return run_dir, time.perf_counter() - start
