@@ -92,7 +92,7 @@ def test_learners_never_name_a_task_constant():
     for path in root.rglob("*.py"):
         text = path.read_text()
         for name in ("FIELD_HALF_SIZE", "GOAL_GROUP", "OBSTACLE_GROUP", "ACTION_LIMIT",
-                     "tasks.reach_avoid", '"goal"]', '"obstacle"]'):
+                     "tasks.reach_avoid", 'observation["', "observation['"):
             if name in text:
                 offenders.append(f"{path.relative_to(root)}: {name}")
     assert not offenders, offenders
