@@ -17,6 +17,20 @@ import chaos_mj  # noqa: F401  (sets MUJOCO_GL before anything imports dm_contro
 from chaos_mj.errors import UserError
 
 
+DESCRIPTION = """\
+chaos-mj: chaos-based reinforcement learning (Shibata & Goto, RLDM 2017) in MuJoCo.
+A chaotic recurrent network drives a two-wheeled robot to a goal past an obstacle; its own
+chaos does the exploring. Train it, watch it (plots, headless videos), measure its chaos.
+
+examples:
+  chaos-mj reproduce                        the paper's Fig. 6 and claims (reproduction/report.md)
+  chaos-mj train --episodes 3000 --seed 1   one run (runs/<task>-<agent>-<preset>-seed1)
+  chaos-mj plot RUN_DIR                     its figures
+  chaos-mj render RUN_DIR --compare-initial a video, before vs after learning
+  chaos-mj look                             what the robot's sensors see
+"""
+
+
 def _command_modules():
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):  # noqa: F821
         if not info.name.startswith("_"):  # __main__ is not a command
@@ -29,7 +43,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="chaos-mj", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="chaos-mj", description=DESCRIPTION,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=chaos_mj.__version__)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True

@@ -1,0 +1,69 @@
+"""Runs survive what schedulers and crashes do: SIGTERM, wall-time checkpoints, resumes that
+ask for less, and a task that fails inside a run."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from chaos_mj.cli import main
+from chaos_mj.training import RunConfig, checkpoints, read_metrics, train
+
+SHORT = {"time_limit_steps": 40}
+
+
+def test_sigterm_checkpoints_like_ctrl_c_and_the_resume_matches(tmp_path):
+    run_dir, reference = tmp_path / "run", tmp_path / "reference"
+    argv = [sys.executable, "-m", "chaos_mj.cli", "train", "--quiet", "--seed", "5",
+            "--episodes", "400", "--checkpoint-every", "1000", "--task-option",
+            "time_limit_steps=40"]
+    process = subprocess.Popen([*argv, "--run-dir", str(run_dir)], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (run_dir / "metrics.csv").is_file() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)
+    process.send_signal(signal.SIGTERM)
+    out, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "interrupted: checkpoint at episode" in out
+    saved = checkpoints.episodes_saved(run_dir / "checkpoints")
+    assert len(saved) == 2 and 0 < saved[-1] < 400  # episode 0 and where it stopped
+    assert main(["train", "--quiet", "--resume", str(run_dir)]) == 0
+    assert main(["train", "--quiet", "--seed", "5", "--episodes", "400", "--checkpoint-every",
+                 "1000", "--task-option", "time_limit_steps=40", "--run-dir", str(reference)]) == 0
+    assert (run_dir / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
+
+
+def test_wall_time_checkpoints_are_dropped_once_a_later_one_is_written(tmp_path):
+    config = RunConfig(task_options=SHORT, seed=2, episodes=6, checkpoint_every=100,
+                       checkpoint_seconds=1e-9)
+    seen = []
+
+    def hook(episode, agent, env, run_dir):
+        seen.append(checkpoints.episodes_saved(Path(run_dir) / "checkpoints"))
+
+    train(config, tmp_path / "run", progress=False, hooks=(hook,))
+    assert [0, 3] in seen  # a wall-time checkpoint existed while the run went on
+    assert checkpoints.episodes_saved(tmp_path / "run" / "checkpoints") == [0, 6]
+
+
+def test_a_resume_asking_for_fewer_episodes_keeps_the_target(tmp_path):
+    config = RunConfig(task_options=SHORT, seed=2, episodes=6, checkpoint_every=3)
+    train(config, tmp_path / "run", progress=False)
+    train(None, tmp_path / "run", resume=True, progress=False, episodes=3)
+    saved = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert saved["run"]["episodes"] == 6 and len(read_metrics(tmp_path / "run")) == 6
+
+
+def test_a_task_failing_inside_the_run_is_one_line_and_leaves_nothing(tmp_path, capsys):
+    task = f"{Path(__file__).with_name('failing_task.py')}:no_room"
+    run_dir = tmp_path / "run"
+    for _ in range(2):  # the same command runs again: nothing half-made blocks it
+        assert main(["train", "--quiet", "--task", task, "--episodes", "2",
+                     "--run-dir", str(run_dir)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("chaos-mj: error:") == 1 and "could not place" in err
+        assert not run_dir.exists() and not list(tmp_path.iterdir())
