@@ -32,6 +32,8 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
              equal wheel commands. -->
         <geom type="cylinder" size="0.1 0.025" euler="1.5707963 0 0" mass="0.2" group="3"
               friction="2 0.005 0.0001"/>
+        <!-- What the cameras see of a wheel (the collision cylinder is group 3, hidden): the
+             tyre and a light spoke that shows it turning; massless and collision-free. -->
         <default class="wheel_visual">
           <geom group="2" contype="0" conaffinity="0" mass="0" rgba="0.1 0.1 0.1 1"/>
         </default>
@@ -52,26 +54,40 @@ Robot contract (what the reach_avoid arena and task rely on; a robot variant mus
 
   <asset>
     <material name="chassis" rgba="0.15 0.35 0.85 1"/>
-    <material name="heading" rgba="1 0.85 0.1 1"/>
+    <!-- Visual only. The heading marker is an emissive yellow arrowhead covering most of
+         the chassis top, tip at the front rim: in the 320x240 top view (about 11 px per
+         metre) the old 0.24 m bar was 2 to 3 pixels. -->
+    <material name="heading" rgba="1 0.9 0.1 1" emission="0.6"/>
+    <material name="tyre" rgba="0.08 0.08 0.08 1"/>
+    <material name="hub" rgba="0.85 0.85 0.85 1"/>
+    <mesh name="heading_arrow" vertex="0.48 0 -0.006  -0.3 0.34 -0.006  -0.3 -0.34 -0.006
+                                       0.48 0 0.006   -0.3 0.34 0.006   -0.3 -0.34 0.006"/>
   </asset>
 
   <worldbody>
     <body name="robot" pos="0 0 0.1" childclass="two_wheeled">
       <freejoint name="root"/>
-      <camera name="follow" mode="trackcom" pos="0 -5 4.5" xyaxes="1 0 0 0 0.67 0.74" fovy="60"/>
+      <!-- 9 m up and 7.5 m behind (south of) the robot, looking north 50 degrees down: about
+           14 m of the arena's width at the robot and the far wall from mid-field, so the goal
+           and a nearby obstacle stay in frame (at 4.5 m up, 5 m behind it showed half as much). -->
+      <camera name="follow" mode="trackcom" pos="0 -7.5 9" xyaxes="1 0 0 0 0.766 0.643" fovy="60"/>
       <geom name="chassis" class="collision" type="cylinder" size="0.5 0.06" pos="0 0 0.16" mass="2"/>
       <geom name="chassis_visual" class="visual" type="cylinder" size="0.5 0.06" pos="0 0 0.16" material="chassis"/>
-      <geom name="heading_marker" class="visual" type="box" size="0.12 0.04 0.01" pos="0.34 0 0.225" material="heading"/>
+      <geom name="heading_marker" class="visual" type="mesh" mesh="heading_arrow" pos="0 0 0.226" material="heading"/>
       <geom name="front_caster" class="caster" pos="0.35 0 -0.05"/>
       <geom name="rear_caster" class="caster" pos="-0.35 0 -0.05"/>
       <site name="sensor" pos="0 0 0.3" size="0.03" rgba="1 1 1 1" group="2"/>
       <body name="left_wheel" pos="0 0.45 0">
         <joint name="left_wheel" class="wheel"/>
         <geom name="left_wheel" class="wheel"/>
+        <geom name="left_wheel_visual" class="wheel_visual" material="tyre"/>
+        <geom name="left_wheel_spoke" class="wheel_visual" type="box" size="0.085 0.015 0.028" material="hub"/>
       </body>
       <body name="right_wheel" pos="0 -0.45 0">
         <joint name="right_wheel" class="wheel"/>
         <geom name="right_wheel" class="wheel"/>
+        <geom name="right_wheel_visual" class="wheel_visual" material="tyre"/>
+        <geom name="right_wheel_spoke" class="wheel_visual" type="box" size="0.085 0.015 0.028" material="hub"/>
       </body>
     </body>
   </worldbody>

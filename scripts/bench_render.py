@@ -33,6 +33,7 @@ class CurvingPolicy:
     """Full speed on the left wheel, a bit less on the right: a wide circle."""
 
     action = np.array([0.5, 0.42])
+    last_td = last_output_change = 0.0  # the Learner protocol's read-outs
 
     def begin_episode(self, obs):
         return self.action
@@ -47,7 +48,7 @@ def _video(directory: Path, name: str, steps: int, cameras, width: int, height: 
     subject = render.Subject("bench", CurvingPolicy(), "reach_avoid",
                              {"time_limit_steps": steps + 10})
     # Far from the goal and the obstacle so the episode runs its full length.
-    layout = render.layout_from_numbers(-6.0, -6.0, 0.0, 6.0, 6.0)
+    layout = render.chosen_layout("reach_avoid", {}, [-6.0, -6.0, 0.0, 6.0, 6.0])
     return render.render_episodes([subject], [layout], directory / f"{name}.mp4", options)
 
 

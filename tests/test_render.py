@@ -228,3 +228,63 @@ def test_rendering_a_trained_agent_leaves_its_weights_alone(tiny_run, tmp_path):
     render.render_episodes([subject], [LAYOUT], tmp_path / "t.mp4", options)
     for name in weights:
         np.testing.assert_array_equal(getattr(loaded.agent, name), before[name], err_msg=name)
+
+
+# ---------------------------------------------------------------------------- how it looks
+
+def _view(camera: str, values, size=(320, 240)):
+    env = tasks.load("reach_avoid", seed=0)
+    env.task.fixed_layout = render.chosen_layout("reach_avoid", {}, values)
+    env.reset()
+    options = render.VideoOptions(width=size[0], height=size[1], cameras=(camera,))
+    renderer = viz_scene.SceneRenderer(env.physics, options, env.task.RENDER_GEOM_GROUPS)
+    try:
+        return renderer.render(camera).copy()
+    finally:
+        renderer.close()
+
+
+def test_wheels_and_heading_marker_are_visual_only():
+    model = tasks.load("reach_avoid", seed=0).physics.model
+    visual = ["left_wheel_visual", "right_wheel_visual", "left_wheel_spoke", "right_wheel_spoke",
+              "heading_marker"]
+    for name in visual:
+        geom = model.name2id(name, "geom")
+        assert model.geom_group[geom] == 2, name  # drawn by default, not by the sensors
+        assert model.geom_contype[geom] == 0 and model.geom_conaffinity[geom] == 0, name
+    robot = model.name2id("robot", "body")
+    assert model.body_subtreemass[robot] == pytest.approx(2.5)  # chassis 2, wheels, casters
+    for side in ("left", "right"):
+        assert model.body_mass[model.name2id(f"{side}_wheel", "body")] == pytest.approx(0.2)
+    backdrop = model.name2id("backdrop", "geom")
+    assert model.geom_contype[backdrop] == 0 and model.geom_conaffinity[backdrop] == 0
+
+
+def test_heading_marker_is_clearly_visible_in_the_top_view():
+    top = _view("top", [0.0, -4.0, 80.0, 5.0, 2.0]).astype(int)
+    r, g, b = top[..., 0], top[..., 1], top[..., 2]
+    yellow = np.count_nonzero((r > 200) & (g > 170) & (b < 110))
+    assert yellow >= 12, yellow  # the old 0.24 m bar gave 2 or 3 pixels
+
+
+@pytest.mark.parametrize("values", [[-8.5, 8.5, 45.0, 3.0, 3.0], [8.5, -8.5, 135.0, 4.0, 0.0]])
+def test_follow_view_from_a_corner_shows_ground_not_black_space(values):
+    follow = _view("follow", values)
+    black = np.count_nonzero(follow.max(axis=2) < 20) / follow.shape[0] / follow.shape[1]
+    assert black < 0.01, black  # beyond the walls: the dark backdrop, not the empty background
+    assert follow.std() > 20
+
+
+def test_gif_is_scaled_palettised_and_slower(short_video, tmp_path):
+    from PIL import Image, ImageSequence
+
+    path, report, _, options = short_video
+    gif = tmp_path / "short.gif"
+    render.write_gif(path, gif, fps=30.0, width=report.width)
+    with Image.open(gif) as image:
+        assert image.size == (viz_scene.gif_width(640), 180) == (480, 180)
+        assert image.info["duration"] >= 100  # at most 10 frames a second
+        colours = {colour for frame in ImageSequence.Iterator(image)
+                   for _, colour in frame.convert("RGB").getcolors(1 << 16)}
+        assert len(colours) <= viz_scene.GIF_COLOURS + 1  # + transparency of unchanged pixels
+    assert viz_scene.gif_width(320) == 320 and viz_scene.gif_width(960) == 720

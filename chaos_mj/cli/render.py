@@ -48,7 +48,11 @@ def add_arguments(parser):
     look = parser.add_argument_group("video")
     look.add_argument("-o", "--output", type=Path,
                       help="video file (.mp4, .mkv or .mov; default videos/<run>-ep<N>.mp4)")
-    look.add_argument("--gif", action="store_true", help="also write a GIF next to the video")
+    look.add_argument("--gif", action="store_true",
+                      help="also write a GIF next to the video, kept small (about 4 MB for "
+                           "the default 3 episodes, 24 MB before) by trading quality: at most "
+                           "10 fps, 3/4 of the video's width (at least 320 px), one palette of "
+                           "48 colours, no dithering; the mp4 keeps full quality")
     look.add_argument("--camera", default=None,
                       help="camera(s), comma-separated, side by side (default: the task's "
                            "render cameras; reach_avoid: top,follow)")
@@ -61,6 +65,9 @@ def add_arguments(parser):
     look.add_argument("--no-overlay", action="store_true", help="no text overlay")
     look.add_argument("--shadows", action="store_true", help="shadows (slower on a CPU)")
     look.add_argument("--antialias", action="store_true", help="4x multisampling (slower on a CPU)")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress bar (it is drawn on stderr only when that is a "
+                             "terminal); the per-episode lines are still printed")
 
 
 # ---------------------------------------------------------------------------- parsing
@@ -171,6 +178,10 @@ def layouts(args, subject) -> list:
 # ---------------------------------------------------------------------------- run
 
 def run(args) -> int:
+    import sys
+
+    from tqdm import tqdm
+
     from chaos_mj.viz import video as render  # imports mujoco: after chaos_mj set MUJOCO_GL
 
     options = video_options(args)
@@ -183,14 +194,21 @@ def run(args) -> int:
         for r in results:
             facts = ", ".join(f"{name} {value:d}" for name, value in r.facts.items())
             outcome = {True: "succeeded", False: "did not succeed", None: "ended"}[r.success]
-            print(f"episode {r.episode}/{len(starts)}  {r.label}: {outcome} after {r.steps} "
-                  f"steps, return {r.ret:+.2f}; {facts}", flush=True)
+            tqdm.write(f"episode {r.episode}/{len(starts)}  {r.label}: {outcome} after "
+                       f"{r.steps} steps, return {r.ret:+.2f}; {facts}", file=sys.stdout)
+            sys.stdout.flush()
 
     report = render.render_episodes(rows, starts, output, options, gif=gif,
-                                    on_episode=print_episode)
-    print(f"wrote {report.path}: {report.frames} frames of {report.width}x{report.height} at "
-          f"{options.fps:g} fps ({report.frames / options.fps:.1f} s of video) in "
-          f"{report.seconds:.1f} s")
+                                    on_episode=print_episode,
+                                    progress=not args.quiet and sys.stderr.isatty())
+    print(f"wrote {report.path} ({_megabytes(report.path)}): {report.frames} frames of "
+          f"{report.width}x{report.height} at {options.fps:g} fps "
+          f"({report.frames / options.fps:.1f} s of video) in {report.seconds:.1f} s "
+          f"({report.frames / max(report.loop_seconds, 1e-9):.1f} frames/s)")
     if report.gif is not None:
-        print(f"wrote {report.gif}")
+        print(f"wrote {report.gif} ({_megabytes(report.gif)})")
     return 0
+
+
+def _megabytes(path: Path) -> str:
+    return f"{path.stat().st_size / 1e6:.1f} MB"

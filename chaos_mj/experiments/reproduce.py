@@ -13,7 +13,9 @@ OUT/report.md. Layout of OUT:
     runs/seed<N>/trajectories.json
 
 Everything is built in OUT.partial and moved to OUT only once complete, so a failed or
-interrupted reproduction never destroys an earlier one.
+interrupted reproduction never destroys an earlier one. Each worker prints a progress line
+every tenth of a phase (`Progress`), e.g. ``seed 0 learn: 600/3000 episodes, success 0.42
+(last 300), ETA 6.1 min``.
 """
 
 from __future__ import annotations
@@ -33,6 +35,56 @@ DEFAULT_CHANGE = {"obstacle_radius": 3.0}
 """Why not move the goal: the sensors are egocentric and see no walls, so a moved goal looks
 like the old task from everywhere; a bigger obstacle changes both what the robot sees and
 where it collides, so the old policy must be changed."""
+
+
+# ---------------------------------------------------------------------------- progress
+
+class Progress:
+    """Training hook: a line on stdout (flushed, so it comes through a worker process at
+    once) every ``every`` episodes and at the last: episodes done, the success rate since
+    the previous line and the phase's ETA from its mean rate so far.
+
+    It only reads the task's facts after the episode (``env.task.step_facts()``) and the
+    clock, so a run's metrics are byte-identical with and without it.
+    """
+
+    def __init__(self, name: str, episodes: int, every: int | None = None, stream=None):
+        self.name, self.episodes = name, episodes
+        self.every = every or max(1, episodes // 10)
+        self.stream = stream
+        self._start, self._first = None, 0
+        self._hits = self._seen = 0
+
+    def __call__(self, episode: int, agent, env, run_dir) -> None:
+        now = time.perf_counter()
+        if self._start is None:  # episode 0 (a new phase) or the first one after a resume
+            self._start, self._first = now, episode
+            if episode == 0:
+                return
+        success = _success_index(env.task)
+        if success is not None:
+            self._hits += bool(env.task.step_facts()[success])
+        self._seen += 1
+        if episode % self.every and episode != self.episodes:
+            return
+        line = f"{self.name}: {episode}/{self.episodes} episodes"
+        if success is not None:
+            line += f", success {self._hits / self._seen:.2f} (last {self._seen})"
+        done = episode - self._first
+        left = (now - self._start) / max(done, 1) * (self.episodes - episode)
+        line += (f", ETA {_duration(left)}" if episode < self.episodes else
+                 f", took {_duration(now - self._start)}")
+        print(line, file=self.stream or sys.stdout, flush=True)
+        self._hits = self._seen = 0
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.1f} min"
+
+
+def _success_index(task) -> int | None:
+    facts = getattr(task, "EPISODE_FACTS", ())
+    return next((i for i, fact in enumerate(facts) if len(fact) > 3 and fact[3]), None)
 
 
 # ---------------------------------------------------------------------------- one seed
@@ -58,13 +110,17 @@ def reproduce_seed(job: SeedJob) -> dict:
     start = time.perf_counter()
     print(f"seed {seed}: learning, {job.learn.episodes} episodes", flush=True)
     train(job.learn, learn_dir, progress=False,
-          hooks=(LyapunovMonitor(job.learn, job.lyapunov_every),))
+          hooks=(LyapunovMonitor(job.learn, job.lyapunov_every),
+                 Progress(f"seed {seed} learn", job.learn.episodes)))
     learned = time.perf_counter()
     print(f"seed {seed}: learned in {learned - start:.0f} s; environment changed, "
           f"{job.change.episodes} more episodes", flush=True)
     start_from(learn_dir, change_dir, job.change,
-                 hooks=(LyapunovMonitor(job.change, job.lyapunov_every),))
+               hooks=(LyapunovMonitor(job.change, job.lyapunov_every),
+                      Progress(f"seed {seed} change", job.change.episodes)))
     changed = time.perf_counter()
+    print(f"seed {seed} trajectories: rolling out the checkpoints on fixed layouts",
+          flush=True)
     figure = _trajectories(seed, learn_dir, change_dir, job.seed_dir, job.figure_dir)
     done = time.perf_counter()
     print(f"seed {seed}: done in {done - start:.0f} s", flush=True)
@@ -207,11 +263,16 @@ def reproduce(args: ReproduceSettings) -> Path:
     start = time.perf_counter()
     try:
         workers = min(args.workers, len(jobs))
+        print(f"reproducing {len(jobs)} seed{'s' if len(jobs) > 1 else ''} on {workers} "
+              f"worker{'s' if workers > 1 else ''}: {args.episodes} learning + "
+              f"{args.change_episodes} changed-environment episodes each; a progress line "
+              "every tenth of a phase", flush=True)
         if workers == 1:
             results = [reproduce_seed(job) for job in jobs]
         else:
             with multiprocessing.get_context("spawn").Pool(workers) as pool:
                 results = pool.map(reproduce_seed, jobs, chunksize=1)
+        print("all seeds done: drawing the figures and writing the report", flush=True)
         figures = _summary_figures(jobs, staging)
         evidence = [report.read_seed(job.learn.seed, job.seed_dir) for job in jobs]
         claims = report.evaluate(evidence, figures)
@@ -236,6 +297,7 @@ def _summary_figures(jobs: list[SeedJob], out: Path) -> dict[str, str]:
     from chaos_mj.viz import plots as figures
     from chaos_mj.analysis.closed_loop import read_lyapunov
     from chaos_mj.training import read_metrics
+    from chaos_mj.training.run_dir import RunDirectory
 
     series = []
     for job in jobs:
@@ -246,7 +308,9 @@ def _summary_figures(jobs: list[SeedJob], out: Path) -> dict[str, str]:
         lyapunov = read_lyapunov(learn_dir) + [
             {**r, "episode": r["episode"] + offset} for r in read_lyapunov(change_dir)]
         series.append(figures.Series(f"seed {job.learn.seed}", metrics, lyapunov, offset))
-    paths = {"learning_curve": figures.learning_curves(series, out / "learning_curve.png"),
+    success = RunDirectory(jobs[0].seed_dir / "learn").success_column()
+    paths = {"learning_curve": figures.learning_curves(series, out / "learning_curve.png",
+                                                       success_column=success),
              "exploration": figures.exploration(series, out / "exploration.png"),
              "lyapunov": figures.lyapunov(series, out / "lyapunov.png")}
     named = {key: path.name for key, path in paths.items()}

@@ -19,6 +19,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+def default_block(episodes: int) -> int:
+    """Episodes per block mean: 100, or a tenth of a shorter run (at least 1), so that a short
+    run's means still show a trend instead of one flat segment."""
+    return max(1, min(100, episodes // 10))
+
+
 def block_means(values, block: int = 100) -> tuple[np.ndarray, np.ndarray]:
     """Means over consecutive blocks of ``block`` episodes: (last episode of block, mean).
 
@@ -34,29 +40,61 @@ def block_means(values, block: int = 100) -> tuple[np.ndarray, np.ndarray]:
     return np.array(ends), np.array(means)
 
 
-def learning_curve(metrics: list[dict], path: Path, title: str = "", block: int = 100,
-                   success_column: str | None = None) -> Path:
-    """Fig. 6(a): steps to the goal per episode (grey) and the mean of each 100 (blue)."""
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+def _step_means(ax, first_episode: int, values, block: int, **style) -> None:
+    """Block means as flat segments over their episodes (episode numbers from first_episode)."""
+    ends, means = block_means(values, block)
+    if len(means):
+        start = first_episode - 1
+        ax.step(np.concatenate([[start], start + ends]), np.append(means, means[-1]),
+                where="post", **style)
+
+
+def _not_reached_label(steps) -> str:
+    limits = sorted(set(int(s) for s in steps))
+    cut = f" (cut at {limits[0]} steps)" if len(limits) == 1 else ""
+    return f"goal not reached{cut}"
+
+
+def learning_curve_figure(metrics: list[dict], title: str = "", block: int | None = None,
+                          success_column: str | None = None):
+    """The `learning_curve` figure (a matplotlib Figure, not saved)."""
+    fig, ax = plt.subplots(figsize=(7, 4.4), dpi=110, layout="constrained")
     if metrics:
         episodes = np.array([row["episode"] for row in metrics])
-        steps = np.array([row["steps"] for row in metrics])
-        ax.plot(episodes, steps, color="0.6", lw=0.5, label="steps to goal (per episode)")
-        ends, means = block_means(steps, block)
-        ax.step(ends, means, where="pre", color="tab:blue", lw=2,
-                label=f"mean of each {block} episodes")
+        steps = np.array([row["steps"] for row in metrics], dtype=float)
+        block = block or default_block(len(metrics))
+        if len(metrics) <= 200:  # longer runs: a thin line joining the dots is a grey mass
+            ax.plot(episodes, steps, color="0.8", lw=0.5, zorder=1)
+        if success_column is None:
+            ax.plot(episodes, steps, ".", color="0.45", ms=2.5, label="steps, one episode")
+        else:
+            reached = np.array([bool(row[success_column]) for row in metrics])
+            ax.plot(episodes[reached], steps[reached], ".", color="0.35", ms=2.5,
+                    label="steps to the goal, one episode")
+            if not reached.all():
+                ax.plot(episodes[~reached], steps[~reached], "x", color="0.55", ms=3.5, mew=0.8,
+                        label=_not_reached_label(steps[~reached]))
+        _step_means(ax, int(episodes[0]), steps, block, color="tab:blue", lw=2, zorder=3,
+                    label=f"mean of each {block} episode{'s' if block > 1 else ''}")
         ax.set_xlim(0, max(episodes[-1], 1))
-    ax.set_ylim(0, None)
+        ax.set_ylim(0, max(steps.max(), 1) * 1.06)
+        fig.legend(loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    else:
+        ax.set_ylim(0, None)
     ax.set_xlabel("episode")
     ax.set_ylabel("steps to goal")
     ax.set_title(title or "learning curve")
-    ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return fig
+
+
+def learning_curve(metrics: list[dict], path: Path, title: str = "", block: int | None = None,
+                   success_column: str | None = None) -> Path:
+    """Fig. 6(a): steps per episode (dots; with ``success_column``, the metrics column that
+    says whether the goal was reached, episodes that did not reach it are grey x's at their
+    time limit) and the mean of each ``block`` episodes (blue; default `default_block`).
+    The legend sits below the axes, off the data."""
+    return _save(learning_curve_figure(metrics, title, block, success_column), path)
 
 
 SEED_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
@@ -84,10 +122,15 @@ def _mark_change(ax, series: list[Series]) -> None:
 
 def _save(fig, path) -> Path:
     path = Path(path)
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def _block_for(series: list[Series], block: int | None) -> int:
+    return block or default_block(max((len(s.metrics) for s in series), default=0))
 
 
 def _plot_block_means(ax, s: Series, column: str, block: int, **style) -> None:
@@ -99,33 +142,45 @@ def _plot_block_means(ax, s: Series, column: str, block: int, **style) -> None:
     for part in (rows[:cut], rows[cut:]):
         if not part:
             continue
-        ends, means = block_means([r[column] for r in part], block)
-        start = part[0]["episode"] - 1
-        ax.step(np.concatenate([[start], start + ends]), np.append(means, means[-1]),
-                where="post", **style)
+        _step_means(ax, part[0]["episode"], [r[column] for r in part], block, **style)
         style.pop("label", None)  # one legend entry per series
 
 
-def learning_curves(series: list[Series], path, block: int = 100) -> Path:
-    """Fig. 6(a) for several seeds and phases: steps per episode (faint) and 100-episode means."""
-    fig, ax = plt.subplots(figsize=(8, 4.2), dpi=110)
+def learning_curves(series: list[Series], path, block: int | None = None,
+                    success_column: str | None = None) -> Path:
+    """Fig. 6(a) for several seeds and phases: steps per episode (faint), means of each
+    `block` episodes (default `default_block` of the longest series) and, with
+    ``success_column``, the episodes that did not reach the goal as x's at their time limit."""
+    fig, ax = plt.subplots(figsize=(8, 4.6), dpi=110, layout="constrained")
+    block = _block_for(series, block)
+    failed = []
     for i, s in enumerate(series):
         steps = np.array([r["steps"] for r in s.metrics], dtype=float)
         episodes = np.array([r["episode"] for r in s.metrics])
         ax.plot(episodes, steps, color=_colour(i), lw=0.3, alpha=0.25)
+        if success_column is not None and len(steps):
+            miss = ~np.array([bool(r[success_column]) for r in s.metrics])
+            ax.plot(episodes[miss], steps[miss], "x", color=_colour(i), ms=2.5, mew=0.6,
+                    alpha=0.5, zorder=3)
+            failed.extend(steps[miss])
         _plot_block_means(ax, s, "steps", block, color=_colour(i), lw=2,
                           label=f"{s.label}: mean of each {block}")
+    if failed:
+        ax.plot([], [], "x", color="0.4", label=_not_reached_label(failed) + ", per seed")
     _mark_change(ax, series)
     ax.set(xlabel="episode", ylabel="steps to goal", title="learning curve (Fig. 6a)")
-    ax.set_ylim(0, None)
-    ax.legend(fontsize=8, loc="upper right")
+    top = max((r["steps"] for s in series for r in s.metrics), default=0)
+    ax.set_ylim(0, max(top, 1) * 1.06)
+    fig.legend(loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     ax.grid(alpha=0.3)
     return _save(fig, path)
 
 
-def exploration(series: list[Series], path, block: int = 100) -> Path:
+def exploration(series: list[Series], path, block: int | None = None) -> Path:
     """Exploration over training: per-episode mean |o_t - o_{t-1}| and the fraction of
-    saturated hidden units (|x| > 0.45), as means of each `block` episodes."""
+    saturated hidden units (|x| > 0.45), as means of each `block` episodes (default
+    `default_block` of the longest series: 100, or a tenth of a shorter run)."""
+    block = _block_for(series, block)
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), dpi=110, sharex=True)
     for column, ax, label in (("mean_output_change", axes[0], "mean |output change| a step"),
                               ("hidden_saturation", axes[1], "saturated hidden units")):
@@ -134,7 +189,7 @@ def exploration(series: list[Series], path, block: int = 100) -> Path:
         _mark_change(ax, series)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0].set_title(f"exploration (means of each {block} episodes)")
+    axes[0].set_title(f"exploration (means of each {block} episode{'s' if block > 1 else ''})")
     axes[0].legend(fontsize=8)
     axes[1].set_xlabel("episode")
     return _save(fig, path)
@@ -164,14 +219,22 @@ def lyapunov(series: list[Series], path) -> Path:
     return _save(fig, path)
 
 
-def trajectories(panels: list[tuple[str, list]], path, title: str = "") -> Path:
-    """Fig. 6(b, c): one row per state of learning, one column per goal bearing. Robot
-    frame: the robot starts at the centre facing up; the goal disc (green), the obstacle
-    (black) and the area where the robot touches it (obstacle + robot radius, red), the
-    walls (grey), the path (blue), its end (x)."""
+TRAJECTORY_STYLE = {
+    "walls": dict(color="0.6", lw=1.5),
+    "halo": dict(color="tab:red", alpha=0.25, lw=0),
+    "obstacle": dict(color="k", alpha=0.6, lw=0),
+    "goal": dict(color="tab:green", alpha=0.7, lw=0),
+    "path": dict(color="tab:blue", lw=0.8),
+    "end": dict(marker="x", color="tab:blue", ms=5, ls="none"),
+}
+
+
+def trajectories_figure(panels: list[tuple[str, list]], title: str = ""):
+    """The `trajectories` figure (a matplotlib Figure, not saved)."""
     n_cols = max(len(t) for _, t in panels)
-    fig, axes = plt.subplots(len(panels), n_cols, figsize=(2.0 * n_cols, 2.25 * len(panels)),
-                             dpi=110, squeeze=False)
+    fig, axes = plt.subplots(len(panels), n_cols, figsize=(2.0 * n_cols, 2.3 * len(panels) + 0.9),
+                             dpi=110, squeeze=False, layout="constrained")
+    fig.get_layout_engine().set(h_pad=0.06, hspace=0.04)
     for row, (label, rollouts) in enumerate(panels):
         for col in range(n_cols):
             ax = axes[row, col]
@@ -183,20 +246,47 @@ def trajectories(panels: list[tuple[str, list]], path, title: str = "") -> Path:
                 continue
             _draw_trajectory(ax, rollouts[col])
         axes[row, 0].set_ylabel(label, fontsize=9)
+    fig.legend(handles=_trajectory_legend(), loc="outside lower center", ncol=4, fontsize=8,
+               frameon=False)
     if title:
         fig.suptitle(title, fontsize=11)
-    return _save(fig, path)
+    return fig
+
+
+def trajectories(panels: list[tuple[str, list]], path, title: str = "") -> Path:
+    """Fig. 6(b, c): one row per state of learning, one column per goal bearing. Robot
+    frame: the robot starts at the centre facing up (its outline and an arrow); the goal disc
+    (green), the obstacle (black) and the area where the robot touches it (obstacle + robot
+    radius, red), the walls (grey), the path (blue), its end (x). Panel titles give the
+    outcome: "goal in N" steps or "no goal (N)", and "hit N", the steps touching the
+    obstacle. One legend for the figure, below the panels."""
+    return _save(trajectories_figure(panels, title), path)
+
+
+def _trajectory_legend() -> list:
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    st = TRAJECTORY_STYLE
+    return [Patch(label="goal", **st["goal"]), Patch(label="obstacle", **st["obstacle"]),
+            Patch(label="robot touches the obstacle here (obstacle + robot radius)", **st["halo"]),
+            Line2D([], [], label="walls", **st["walls"]),
+            Line2D([], [], marker=r"$\uparrow$", ms=9, mfc="none", color="k", ls="none",
+                   label="start: robot outline, facing up"),
+            Line2D([], [], label="path", **st["path"]), Line2D([], [], label="end", **st["end"]),
+            Line2D([], [], ls="none", label="title \"hit N\": N steps touching the obstacle")]
 
 
 def _draw_trajectory(ax, t) -> None:
+    st = TRAJECTORY_STYLE
     reach = math.hypot(*t.goal_rel) + t.collision_radius + 2.0
-    ax.plot(t.walls[:, 0], t.walls[:, 1], color="0.6", lw=1.5)
-    ax.add_patch(Circle(t.obstacle_rel, t.collision_radius, color="tab:red", alpha=0.25, lw=0))
-    ax.add_patch(Circle(t.obstacle_rel, t.obstacle_radius, color="k", alpha=0.6, lw=0))
-    ax.add_patch(Circle(t.goal_rel, t.goal_radius, color="tab:green", alpha=0.7, lw=0))
+    ax.plot(t.walls[:, 0], t.walls[:, 1], **st["walls"])
+    ax.add_patch(Circle(t.obstacle_rel, t.collision_radius, **st["halo"]))
+    ax.add_patch(Circle(t.obstacle_rel, t.obstacle_radius, **st["obstacle"]))
+    ax.add_patch(Circle(t.goal_rel, t.goal_radius, **st["goal"]))
     ax.add_patch(Circle((0, 0), t.collision_radius - t.obstacle_radius, fill=False, lw=0.8))
-    ax.plot(t.path[:, 0], t.path[:, 1], color="tab:blue", lw=0.8)
-    ax.plot(t.path[-1, 0], t.path[-1, 1], "x", color="tab:blue", ms=5)
+    ax.plot(t.path[:, 0], t.path[:, 1], **st["path"])
+    ax.plot(t.path[-1, 0], t.path[-1, 1], **st["end"])
     ax.annotate("", xy=(0, 1.2), xytext=(0, 0),
                 arrowprops=dict(arrowstyle="->", color="k", lw=1.2))
     ax.set_xlim(-reach, reach)

@@ -1,15 +1,20 @@
-"""Drawing one frame headless: the offscreen OpenGL context, the path in the scene, text.
+"""Drawing and encoding frames headless: the offscreen OpenGL context, the path in the
+scene, the text overlay, the mp4 and GIF writers.
 
 `SceneRenderer` renders a camera of a physics into a reused buffer (EGL through Mesa's
 llvmpipe on a machine without a GPU); `Trail` and `add_trail_to_scene` draw the robot's path
-inside the 3D scene; `draw_text_block` writes the overlay. A failure to get an OpenGL context
-is one clear line (`RenderBackendError`).
+inside the 3D scene; `Compositor` lays the panels out and `draw_text_block` writes the overlay
+on a dark, semi-transparent box; `VideoWriter` streams frames to ffmpeg and `write_gif`
+converts the finished video. A failure to get an OpenGL context is one clear line
+(`RenderBackendError`).
 """
 
 from __future__ import annotations
 
 import math
 import os
+import subprocess
+from pathlib import Path
 from typing import Any, Sequence
 
 # Headless by default. MuJoCo and dm_control pick their OpenGL backend when first imported,
@@ -18,7 +23,7 @@ from typing import Any, Sequence
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
-from PIL import ImageDraw, ImageFont  # noqa: E402
+from PIL import Image, ImageDraw, ImageFont  # noqa: E402
 
 from chaos_mj.errors import UserError  # noqa: E402
 
@@ -175,6 +180,11 @@ class SceneRenderer:
 
 # ---------------------------------------------------------------------------- overlay
 
+WHITE, GREEN, RED, GREY = (255, 255, 255), (90, 255, 110), (255, 90, 80), (200, 200, 200)
+BACKING_RGBA = (0, 0, 0, 165)
+"""Behind every text block: black at 65 % opacity, so white and grey text reads on the pale
+floor while the scene stays visible through it."""
+
 _FONTS: dict[int, Any] = {}
 
 
@@ -187,11 +197,160 @@ def _font(size: int):
     return _FONTS[size]
 
 
-def draw_text_block(draw: ImageDraw.ImageDraw, xy, lines, size: int) -> None:
-    """Lines of (text, colour), outlined in black so they read on any background."""
+def draw_text_block(draw: ImageDraw.ImageDraw, xy, lines, size: int, backing=BACKING_RGBA,
+                    max_width: int | None = None) -> tuple[int, int, int, int]:
+    """Lines of (text, colour) on a dark box (``backing``, an RGBA fill; None: no box, the text
+    outlined in black instead); a line wider than ``max_width`` pixels wraps at spaces.
+    ``draw`` must be in RGBA mode (``ImageDraw.Draw(image, "RGBA")``) for the box to blend.
+    Returns the box (x0, y0, x1, y1), inclusive pixel bounds.
+
+    On the box the text needs no outline, and outlined text costs 4 to 5 ms a frame more.
+    """
     font = _font(size)
     x, y = xy
+    stroke = 0 if backing is not None else max(1, size // 10)
+    line_height, pad = int(size * 1.25), max(2, size // 4)
+    lines = [(part, colour) for text, colour in lines
+             for part in _wrap(draw, text, font, max_width)]
+    if not lines:
+        return (x, y, x, y)
+    right = max(draw.textbbox((x, y), text, font=font, stroke_width=stroke)[2]
+                for text, _ in lines)
+    box = (x - pad, y - pad, right + pad, y + line_height * (len(lines) - 1) + size + pad)
+    if backing is not None:
+        draw.rounded_rectangle(box, radius=pad, fill=backing)
     for text, colour in lines:
-        draw.text((x, y), text, fill=colour, font=font, stroke_width=max(1, size // 10),
+        draw.text((x, y), text, fill=colour, font=font, stroke_width=stroke,
                   stroke_fill=(0, 0, 0))
-        y += int(size * 1.25)
+        y += line_height
+    return box
+
+
+def _wrap(draw, text: str, font, max_width: int | None) -> list[str]:
+    """``text`` as lines at most ``max_width`` pixels wide, broken at spaces (a single word
+    wider than that stays whole)."""
+    if max_width is None or draw.textlength(text, font=font) <= max_width:
+        return [text]
+    lines, line = [], ""
+    for word in text.split(" "):
+        candidate = f"{line} {word}" if line else word
+        if line and draw.textlength(candidate, font=font) > max_width:
+            lines.append(line)
+            line = "  " + word  # continuation lines indented
+        else:
+            line = candidate
+    return lines + [line]
+
+
+STATUS_WIDTH = 0.45
+"""A row's status block wraps to this fraction of the panel's width: in the top view the
+goal (fixed at the top centre) stays clear of it."""
+
+
+class Compositor:
+    """Rows of subjects x columns of cameras in one frame, with the overlay drawn on it.
+
+    ``options`` has width, height (of a panel), cameras and overlay (`video.VideoOptions`).
+    After `finish`, ``boxes`` holds the overlay's text boxes of that frame: (kind, (x0, y0,
+    x1, y1)) with kind "status" (a row's status, in its first panel) or "camera" (a camera's
+    name, bottom left of its panel).
+    """
+
+    def __init__(self, rows: int, options):
+        self.options = options
+        self.frame = np.zeros((rows * options.height, len(options.cameras) * options.width, 3),
+                              np.uint8)
+        self.text_size = max(10, options.height // 18)
+        self.boxes: list[tuple[str, tuple[int, int, int, int]]] = []
+
+    def put(self, row: int, column: int, panel: np.ndarray) -> None:
+        h, w = self.options.height, self.options.width
+        self.frame[row * h:(row + 1) * h, column * w:(column + 1) * w] = panel
+
+    def finish(self, overlays: list[list]) -> np.ndarray:
+        """The frame with each row's status in its first panel and camera names; a new array."""
+        self.boxes = []
+        if not self.options.overlay:
+            return self.frame
+        image = Image.fromarray(self.frame)
+        draw = ImageDraw.Draw(image, "RGBA")
+        small, h, w = max(9, self.text_size - 2), self.options.height, self.options.width
+        wrap = round(STATUS_WIDTH * w) - 12
+        for row, lines in enumerate(overlays):
+            if row:  # a dark rule between the rows of a comparison
+                draw.line([(0, row * h), (image.width, row * h)], fill=(0, 0, 0), width=2)
+            self.boxes.append(("status", draw_text_block(draw, (6, row * h + 6), lines,
+                                                         self.text_size, max_width=wrap)))
+            for column, camera in enumerate(self.options.cameras):
+                self.boxes.append(("camera", draw_text_block(
+                    draw, (column * w + 6, (row + 1) * h - small - 6), [(camera, GREY)], small)))
+        return np.asarray(image)
+
+
+# ---------------------------------------------------------------------------- writing
+
+class VideoWriter:
+    """Frames streamed to ffmpeg (imageio-ffmpeg's binary) as H.264; written to a temporary
+    name and moved into place on success, so a failed render leaves no broken video."""
+
+    def __init__(self, path: Path, fps: float):
+        import imageio.v2 as iio
+
+        self.path = Path(path)
+        self.partial = self.path.with_name(f".{self.path.stem}.partial{self.path.suffix}")
+        self.frames = 0
+        # macro_block_size 2: yuv420p needs even sizes (validated), so ffmpeg never rescales.
+        self._writer = iio.get_writer(
+            self.partial, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+            pixelformat="yuv420p", macro_block_size=2, quality=7, ffmpeg_log_level="error",
+            output_params=["-preset", "veryfast"])
+
+    def write(self, frame: np.ndarray, repeat: int = 1) -> None:
+        for _ in range(repeat):
+            self._writer.append_data(frame)
+        self.frames += repeat
+
+    def close(self, keep: bool = True) -> None:
+        self._writer.close()
+        if keep:
+            os.replace(self.partial, self.path)
+        else:
+            self.partial.unlink(missing_ok=True)
+
+
+GIF_FPS = 10.0
+GIF_SCALE = 0.75
+GIF_MIN_WIDTH = 320
+GIF_COLOURS = 48
+
+
+def gif_width(width: int) -> int:
+    """The GIF's width for a video ``width`` pixels wide: GIF_SCALE of it (even), but never
+    below GIF_MIN_WIDTH (a one-panel 320 px video keeps its size)."""
+    return min(width, max(GIF_MIN_WIDTH, 2 * round(width * GIF_SCALE / 2)))
+
+
+def write_gif(video: Path, gif: Path, fps: float, width: int) -> None:
+    """Convert the finished video to a GIF; ffmpeg streams it too.
+
+    A GIF stores every frame as palette-indexed LZW, so a full-motion one is huge (the follow
+    view moves every frame): the default ``chaos-mj render --untrained --gif`` (640x240, 30 fps,
+    3 episodes, 38.7 s) was 23.7 MB against 2.4 MB for the mp4; it is now about 3.8 MB. Traded
+    for that: the frame rate, min(``fps``, GIF_FPS = 10), so a 30 fps video loses two frames
+    in three (same duration, jerkier motion); the size, GIF_SCALE = 3/4 of ``width`` (not below
+    GIF_MIN_WIDTH = 320 px; the overlay text shrinks with it); the colours, one palette of
+    GIF_COLOURS = 48 for the whole GIF, without dithering (flat bands where the shading is
+    smooth, small objects' colours approximated). The mp4 keeps full quality.
+    """
+    import imageio_ffmpeg
+
+    fps = min(fps, GIF_FPS)
+    graph = (f"fps={fps:g},scale={gif_width(width)}:-2:flags=lanczos,split[a][b];"
+             f"[a]palettegen=max_colors={GIF_COLOURS}:stats_mode=full[p];"
+             "[b][p]paletteuse=dither=none:diff_mode=rectangle")
+    command = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-i", str(video),
+               "-filter_complex", graph, "-loop", "0", str(gif)]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        reason = (done.stderr.strip().splitlines() or ["ffmpeg failed"])[-1]
+        raise UserError(f"cannot write the GIF {gif}: {reason}")

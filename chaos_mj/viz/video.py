@@ -19,19 +19,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import subprocess
+import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Sequence, TextIO
 
 from chaos_mj.viz.scene import (  # noqa: F401 (first: sets MUJOCO_GL before mujoco loads)
-    RenderBackendError, SceneRenderer, Trail, backend_error, draw_text_block, scene_option,
+    GREEN, GREY, RED, WHITE, Compositor, RenderBackendError, SceneRenderer, Trail, VideoWriter,
+    backend_error, draw_text_block, scene_option, write_gif,
 )
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-from PIL import Image, ImageDraw  # noqa: E402
 
 from chaos_mj import tasks  # noqa: E402
 from chaos_mj.errors import UserError  # noqa: E402
@@ -40,9 +39,6 @@ from chaos_mj.training.episode import DivergedError, Episode  # noqa: E402
 
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov")
 MIN_PANEL_SIDE = 64  # below this the overlay text does not fit
-
-
-WHITE, GREEN, RED, GREY = (255, 255, 255), (90, 255, 110), (255, 90, 80), (200, 200, 200)
 
 
 # ---------------------------------------------------------------------------- options
@@ -259,52 +255,6 @@ def status_lines(label: str, rollout: _Rollout, episode: int, episodes: int) -> 
     return lines
 
 
-# ---------------------------------------------------------------------------- writing
-
-class VideoWriter:
-    """Frames streamed to ffmpeg (imageio-ffmpeg's binary) as H.264; written to a temporary
-    name and moved into place on success, so a failed render leaves no broken video."""
-
-    def __init__(self, path: Path, fps: float):
-        import imageio.v2 as iio
-
-        self.path = Path(path)
-        self.partial = self.path.with_name(f".{self.path.stem}.partial{self.path.suffix}")
-        self.frames = 0
-        # macro_block_size 2: yuv420p needs even sizes (validated), so ffmpeg never rescales.
-        self._writer = iio.get_writer(
-            self.partial, format="FFMPEG", mode="I", fps=fps, codec="libx264",
-            pixelformat="yuv420p", macro_block_size=2, quality=7, ffmpeg_log_level="error",
-            output_params=["-preset", "veryfast"])
-
-    def write(self, frame: np.ndarray, repeat: int = 1) -> None:
-        for _ in range(repeat):
-            self._writer.append_data(frame)
-        self.frames += repeat
-
-    def close(self, keep: bool = True) -> None:
-        self._writer.close()
-        if keep:
-            os.replace(self.partial, self.path)
-        else:
-            self.partial.unlink(missing_ok=True)
-
-
-def write_gif(video: Path, gif: Path, fps: float, width: int) -> None:
-    """Convert the finished video to a GIF with one palette; ffmpeg streams it too."""
-    import imageio_ffmpeg
-
-    fps = min(fps, 25.0)  # GIF delays are in 1/100 s; faster than 25 fps plays unevenly
-    graph = (f"fps={fps:g},scale={width}:-1:flags=lanczos,split[a][b];"
-             "[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer:bayer_scale=4")
-    command = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-i", str(video),
-               "-filter_complex", graph, "-loop", "0", str(gif)]
-    done = subprocess.run(command, capture_output=True, text=True)
-    if done.returncode != 0:
-        reason = (done.stderr.strip().splitlines() or ["ffmpeg failed"])[-1]
-        raise UserError(f"cannot write the GIF {gif}: {reason}")
-
-
 # ---------------------------------------------------------------------------- the video
 
 @dataclasses.dataclass
@@ -321,43 +271,17 @@ class RenderReport:
     episodes: list[EpisodeResult]
 
 
-class _Compositor:
-    """Rows of subjects x columns of cameras in one frame, with the overlay drawn on it."""
-
-    def __init__(self, rows: int, options: VideoOptions):
-        self.options = options
-        self.frame = np.zeros((rows * options.height, len(options.cameras) * options.width, 3),
-                              np.uint8)
-        self.text_size = max(10, options.height // 18)
-
-    def put(self, row: int, column: int, panel: np.ndarray) -> None:
-        h, w = self.options.height, self.options.width
-        self.frame[row * h:(row + 1) * h, column * w:(column + 1) * w] = panel
-
-    def finish(self, overlays: list[list]) -> np.ndarray:
-        """The frame with each row's status in its first panel and camera names; a new array."""
-        if not self.options.overlay:
-            return self.frame
-        image = Image.fromarray(self.frame)
-        draw = ImageDraw.Draw(image)
-        small, h, w = max(9, self.text_size - 2), self.options.height, self.options.width
-        for row, lines in enumerate(overlays):
-            if row:  # a dark rule between the rows of a comparison
-                draw.line([(0, row * h), (image.width, row * h)], fill=(0, 0, 0), width=2)
-            draw_text_block(draw, (6, row * h + 4), lines, self.text_size)
-            for column, camera in enumerate(self.options.cameras):
-                draw_text_block(draw, (column * w + 6, (row + 1) * h - small - 6),
-                                [(camera, GREY)], small)
-        return np.asarray(image)
-
-
 def render_episodes(subjects: Sequence[Subject], layouts: Sequence, path, options=VideoOptions(),
                     gif: Path | None = None,
-                    on_episode: Callable[[list[EpisodeResult]], None] | None = None) -> RenderReport:
+                    on_episode: Callable[[list[EpisodeResult]], None] | None = None,
+                    progress: bool | TextIO = False) -> RenderReport:
     """Roll every subject out on every layout, in lockstep, and stream the video to ``path``.
 
     Each frame has one row per subject and one panel per camera. A subject that ends its
     episode early (goal reached) keeps showing its last view until all have ended.
+    ``progress``: a tqdm bar over control steps (every episode counts its full step limit;
+    one that ends early jumps ahead), on stderr for True or on the file given. Print from
+    ``on_episode`` with ``tqdm.write`` so lines do not tear the bar.
     """
     options.validate()
     path = Path(path)
@@ -378,18 +302,23 @@ def render_episodes(subjects: Sequence[Subject], layouts: Sequence, path, option
                 raise UserError(str(exc)) from None
     renderers = [SceneRenderer(rollout.physics, options, rollout.env.task.RENDER_GEOM_GROUPS)
                  for rollout in rollouts]
-    compositor = _Compositor(len(rollouts), options)
+    compositor = Compositor(len(rollouts), options)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         writer = VideoWriter(path, options.fps)
     except OSError as exc:
         raise UserError(f"cannot write the video {path}: {exc.strerror or exc}") from None
     results, ok = [], False
+    limit = _step_limit(rollouts[0].env.task, options.max_steps)
+    bar = _progress_bar(progress, len(layouts) * limit)
     loop_start = time.perf_counter()
     try:
         for index, layout in enumerate(layouts, start=1):
+            bar.set_postfix_str(f"episode {index}/{len(layouts)}", refresh=False)
             episode = _render_episode(rollouts, renderers, compositor, writer, layout,
-                                      index, len(layouts))
+                                      index, len(layouts), bar.update)
+            bar.update(index * limit - bar.n)  # an episode that ended early: its unused steps
+            bar.refresh()
             results.extend(episode)
             if on_episode is not None:
                 on_episode(episode)
@@ -399,14 +328,37 @@ def render_episodes(subjects: Sequence[Subject], layouts: Sequence, path, option
         loop_seconds = time.perf_counter() - loop_start
         for renderer in renderers:
             renderer.close()
-    if gif is not None:
-        write_gif(path, Path(gif), options.fps, compositor.frame.shape[1])
+        if not ok:
+            bar.close()
+    try:
+        if gif is not None:
+            bar.set_postfix_str("writing the GIF")
+            write_gif(path, Path(gif), options.fps, compositor.frame.shape[1])
+    finally:
+        bar.close()
     height, width = compositor.frame.shape[:2]
     return RenderReport(path, Path(gif) if gif else None, writer.frames, width, height,
                         time.perf_counter() - start, loop_seconds, results)
 
 
-def _render_episode(rollouts, renderers, compositor, writer, layout, index, episodes):
+def _step_limit(task, max_steps: int | None) -> int:
+    """Control steps an episode may last: the task's time limit, or ``max_steps`` if shorter."""
+    limit = int(getattr(task, "time_limit_steps", 0) or 0)
+    if max_steps is not None:
+        limit = min(limit, max_steps) if limit else max_steps
+    return max(1, limit)
+
+
+def _progress_bar(progress, total: int):
+    from tqdm import tqdm
+
+    file = progress if hasattr(progress, "write") else sys.stderr
+    return tqdm(total=total, unit="step", desc="rendering", file=file, leave=False,
+                dynamic_ncols=True, disable=not progress, mininterval=0.5)
+
+
+def _render_episode(rollouts, renderers, compositor, writer, layout, index, episodes,
+                    on_step=lambda steps: None):
     options = compositor.options
     for rollout in rollouts:
         rollout.start(layout)
@@ -431,6 +383,7 @@ def _render_episode(rollouts, renderers, compositor, writer, layout, index, epis
         for rollout in rollouts:
             rollout.advance()
         step += 1
+        on_step(1)
         if step % options.every == 0 or all(rollout.done for rollout in rollouts):
             frame = emit()
     writer.write(frame, repeat=options.hold_frames)
