@@ -4,7 +4,7 @@
     metrics.csv            one row per finished episode; byte-identical for the same seed
     timing.json            wall time per session (kept apart so metrics stay deterministic)
     checkpoints/ep*.npz    every weight, trace, hidden state and generator state
-    learning_curve.png     steps to goal per episode and the mean of each 100 (paper Fig. 6a)
+    learning_curve.png     steps to goal per episode and its block means (paper Fig. 6a)
 
 Durability: metrics.csv is append-only. Rows are flushed and synced to disk before each
 checkpoint is written, and a resume truncates the file to the checkpoint's episode (never
