@@ -258,12 +258,17 @@ class LyapunovMonitor:
 
 
 def _write_rows(path: Path, rows: list[dict], mode: str) -> None:
-    with open(path, mode, newline="") as f:
-        if mode == "w":
-            f.write(",".join(LYAPUNOV_COLUMNS) + "\n")
-        for row in rows:
-            f.write(",".join(repr(row[c]) if isinstance(row[c], float) else str(row[c])
-                             for c in LYAPUNOV_COLUMNS) + "\n")
+    """mode "w": replace the file atomically by the header and `rows` (a crash keeps the
+    old file whole); mode "a": append `rows`."""
+    lines = [",".join(repr(row[c]) if isinstance(row[c], float) else str(row[c])
+                      for c in LYAPUNOV_COLUMNS) + "\n" for row in rows]
+    if mode == "w":
+        from chaos_mj.training.run_dir import atomic_write
+
+        atomic_write(path, ",".join(LYAPUNOV_COLUMNS) + "\n" + "".join(lines))
+        return
+    with open(path, "a", newline="") as f:
+        f.writelines(lines)
 
 
 def read_lyapunov(path) -> list[dict]:

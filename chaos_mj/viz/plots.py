@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import matplotlib
@@ -124,8 +125,11 @@ def _save(fig, path) -> Path:
     path = Path(path)
     if fig.get_layout_engine() is None:
         fig.tight_layout()
-    fig.savefig(path)
+    # Through a temporary name: a crash never leaves a half-written figure in a run.
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp)
     plt.close(fig)
+    os.replace(tmp, path)
     return path
 
 
