@@ -110,11 +110,6 @@ class ReachAvoidConfig:
         number("spawn_clearance")
         if self.spawn_clearance < 0:
             raise TaskError("reach_avoid option spawn_clearance must be >= 0")
-        # Room for the robot (radius <= 0.5 by the robot contract) and the obstacle with this
-        # clearance on each side: past this no layout can be placed.
-        if 2 * self.obstacle_radius + 4 * self.spawn_clearance + 1.0 > 2 * FIELD_HALF_SIZE:
-            raise TaskError(f"reach_avoid option spawn_clearance {self.spawn_clearance!r} leaves "
-                            "no room to place the robot and the obstacle in the field")
         if self.robot_xml is not None and not isinstance(self.robot_xml, str):
             raise TaskError(f"reach_avoid option robot_xml must be a path (a string), "
                             f"got {self.robot_xml!r}")
@@ -131,6 +126,11 @@ class ReachAvoidConfig:
                             f"field (|x|, |y| <= {limit:g})")
         if self.obstacle_radius >= FIELD_HALF_SIZE / 2:
             raise TaskError(f"obstacle_radius {self.obstacle_radius!r} leaves no room in the field")
+        # Room for the robot (radius <= 0.5 by the robot contract) and the obstacle with this
+        # clearance on each side: past this no layout can be placed.
+        if 2 * self.obstacle_radius + 4 * self.spawn_clearance + 1.0 > 2 * FIELD_HALF_SIZE:
+            raise TaskError(f"reach_avoid option spawn_clearance {self.spawn_clearance!r} leaves "
+                            "no room to place the robot and the obstacle in the field")
 
 
 class ReachAvoid(ChaosTask):

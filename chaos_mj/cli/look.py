@@ -76,7 +76,7 @@ def look(task: str, task_options: dict, seed: int, steps: int, action=None) -> N
 
 
 def run(args) -> int:
-    from chaos_mj.cli.train import parse_assignments
+    from chaos_mj.training.config import parse_assignments
 
     look(args.task, parse_assignments(args.task_options, "--task-option"), args.seed,
          args.steps, args.action)

@@ -128,7 +128,7 @@ def video_options(args):
 def subjects(args) -> tuple[list, str]:
     """The rows of the video and a name for its default file."""
     from chaos_mj.viz.video import Subject
-    from chaos_mj.cli.train import parse_assignments
+    from chaos_mj.training.config import parse_assignments
     from chaos_mj.training import RunConfig, load_agent, make_agent
 
     if args.untrained:

@@ -33,7 +33,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from chaos_mj.cli.train import parse_assignments
+    from chaos_mj.training.config import parse_assignments
     from chaos_mj.experiments.reproduce import DEFAULT_CHANGE, ReproduceSettings, reproduce
 
     change = parse_assignments(args.change, "--change") if args.change else dict(DEFAULT_CHANGE)

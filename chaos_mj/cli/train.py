@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from chaos_mj.errors import UserError
+from chaos_mj.training.config import parse_assignments  # noqa: F401 (the commands' parser)
 
 NAME = "train"
 HELP = "train a learner on a task; writes config, metrics, checkpoints and the learning curve"
@@ -52,21 +53,6 @@ def _task_option_names() -> list[str]:
     config = next(node for node in tree.body
                   if isinstance(node, ast.ClassDef) and node.name == "ReachAvoidConfig")
     return [stmt.target.id for stmt in config.body if isinstance(stmt, ast.AnnAssign)]
-
-
-def parse_assignments(items: list[str], what: str) -> dict:
-    """["a=1", "b=true", "c=[0, 8]"] -> {"a": 1, "b": True, "c": [0, 8]} (JSON values, else str)."""
-    out = {}
-    for item in items:
-        name, sep, text = item.partition("=")
-        if not sep or not name.strip():
-            raise UserError(f"{what} must look like NAME=VALUE, got {item!r}")
-        try:
-            value = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
-        out[name.strip()] = value
-    return out
 
 
 def _from_file(path: Path) -> dict:

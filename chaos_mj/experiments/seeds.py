@@ -20,7 +20,7 @@ import multiprocessing
 
 import numpy as np
 
-from chaos_mj.cli.train import parse_assignments
+from chaos_mj.training.config import parse_assignments
 from chaos_mj.training import RunConfig, default_run_dir, train
 
 

@@ -98,3 +98,18 @@ class RunConfig:
             digest = hashlib.sha1(json.dumps(options, sort_keys=True).encode()).hexdigest()[:8]
             name += f"-{digest}"
         return f"{name}-seed{self.seed}"
+
+
+def parse_assignments(items: list[str], what: str) -> dict:
+    """["a=1", "b=true", "c=[0, 8]"] -> {"a": 1, "b": True, "c": [0, 8]} (JSON values, else str)."""
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise UserError(f"{what} must look like NAME=VALUE, got {item!r}")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        out[name.strip()] = value
+    return out

@@ -101,6 +101,8 @@ class RunDirectory:
     def facts(self) -> list[tuple]:
         """The task's episode facts as (column, counted, label, success), from config.json
         (for a run written before they were recorded there: from its task)."""
+        if not self.config_path.is_file():
+            return []  # a bare metrics table: its fact columns read as numbers
         payload = self.read_payload()
         if "episode_facts" in payload:
             return [tuple(fact) for fact in payload["episode_facts"]]
