@@ -16,24 +16,25 @@ SHORT = {"time_limit_steps": 40}
 
 def test_sigterm_checkpoints_like_ctrl_c_and_the_resume_matches(tmp_path):
     run_dir, reference = tmp_path / "run", tmp_path / "reference"
-    argv = [sys.executable, "-m", "chaos_mj.cli", "train", "--quiet", "--seed", "5",
-            "--episodes", "400", "--checkpoint-every", "1000", "--task-option",
-            "time_limit_steps=40"]
-    process = subprocess.Popen([*argv, "--run-dir", str(run_dir)], stdout=subprocess.PIPE,
+    argv = ["--quiet", "--seed", "5", "--episodes", "400", "--checkpoint-every", "10",
+            "--task-option", "time_limit_steps=40"]
+    process = subprocess.Popen([sys.executable, "-m", "chaos_mj.cli", "train", *argv,
+                                "--run-dir", str(run_dir)], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while not (run_dir / "metrics.csv").is_file() and time.monotonic() < deadline:
+    deadline = time.monotonic() + 120  # a fresh checkout compiles numba's kernels first
+    while (not (run_dir / "checkpoints" / "ep000010.npz").is_file()
+           and time.monotonic() < deadline and process.poll() is None):
         time.sleep(0.05)
-    time.sleep(1.0)
+    time.sleep(0.3)
     process.send_signal(signal.SIGTERM)
     out, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
-    assert "interrupted: checkpoint at episode" in out
+    stopped_at = int(out.split("interrupted: checkpoint at episode ")[1].split()[0])
     saved = checkpoints.episodes_saved(run_dir / "checkpoints")
-    assert len(saved) == 2 and 0 < saved[-1] < 400  # episode 0 and where it stopped
+    assert 10 <= stopped_at < 400 and saved[-1] == stopped_at
+    assert len(read_metrics(run_dir)) >= stopped_at  # every checkpointed row is on disk
     assert main(["train", "--quiet", "--resume", str(run_dir)]) == 0
-    assert main(["train", "--quiet", "--seed", "5", "--episodes", "400", "--checkpoint-every",
-                 "1000", "--task-option", "time_limit_steps=40", "--run-dir", str(reference)]) == 0
+    assert main(["train", *argv, "--run-dir", str(reference)]) == 0
     assert (run_dir / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
 
 

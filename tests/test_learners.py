@@ -236,7 +236,10 @@ def test_a_new_process_loads_the_kernels_from_the_cache():
         print(sum(len(k.stats.cache_misses) for k in hot),
               min(len(k.stats.cache_hits) for k in hot))
     """)
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         check=True).stdout.split()
+    # The first process may compile what this one did not (a fresh checkout's cache holds
+    # only this process's signatures); the second must load everything from the cache.
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                             check=True).stdout.split()
     misses, hits = int(out[-2]), int(out[-1])
     assert misses == 0 and hits >= 1
