@@ -1,4 +1,4 @@
-"""Does the learner learn? Train several seeds in parallel and print a per-seed table (`chaos_mj.experiments.seeds`)."""
+"""Does the learner learn? Train several seeds on the sweep's runner and print a per-seed table (`chaos_mj.experiments.seeds`)."""
 
 import sys
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from chaos_mj.viz import video as render  # sets MUJOCO_GL before mujoco is imported
 from chaos_mj.cli import main
-from chaos_mj.experiments.reproduce import Progress
+from chaos_mj.training.progress import Progress
 from chaos_mj.training import RunConfig, read_metrics, train
 
 TINY = dict(task_options={"time_limit_steps": 60}, episodes=5, seed=0, checkpoint_every=5)

@@ -1,6 +1,7 @@
 """`chaos-mj reproduce` and `chaos-mj plot` end to end on a tiny reproduction, and bad input."""
 
 import re
+import shutil
 
 import numpy as np
 import pytest
@@ -66,6 +67,37 @@ def test_the_change_phase_continues_the_learned_agent_in_the_changed_task(tiny):
     assert '"obstacle_radius": 3.0' in config and '"started_from"' in config
 
 
+def test_a_rerun_of_a_finished_reproductions_runs_skips_them(tiny, tmp_path, capsys):
+    """Both phases go through the sweep's runner: run again on runs that are finished (here
+    an OUT.partial stopped before its report), nothing is retrained and the report comes
+    out the same."""
+    out, staging = tmp_path / "again", tmp_path / "again.partial"
+    shutil.copytree(tiny, staging)
+    (staging / "report.md").unlink()
+    trained = {p.relative_to(staging): p.stat().st_mtime_ns
+               for p in (staging / "runs").rglob("*") if p.suffix in (".csv", ".npz")}
+    assert len(trained) == 2 * 2 * 2 + 2 * (3 + 4)  # metrics, lyapunov; the checkpoints
+    capsys.readouterr()
+    assert main(["reproduce", *TINY, "--seeds", "0", "1", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "continuing the interrupted reproduction" in printed
+    assert printed.count("2 of 2 runs already finished: skipped") == 2
+    assert "trained seed" not in printed and " episodes, success " not in printed
+    assert {p: (out / p).stat().st_mtime_ns for p in trained} == trained
+    assert not staging.exists()
+
+    def claims(report):
+        return [line for line in report.read_text().splitlines()
+                if "Wall time" not in line and "--workers" not in line]
+
+    assert claims(out / "report.md") == claims(tiny / "report.md")
+    runs = (out / "runs.csv").read_text().splitlines()
+    assert runs[0].startswith("seed,phase,status,episodes,success,steps,episodes_to_0.9,")
+    assert [line.split(",")[:4] for line in runs[1:]] == [
+        ["0", "learn", "skipped", "6"], ["0", "change", "skipped", "3"],
+        ["1", "learn", "skipped", "6"], ["1", "change", "skipped", "3"]]
+
+
 def test_plot_redraws_a_runs_figures(tiny, tmp_path, capsys):
     code, err = cli(capsys, "plot", str(tiny / "runs" / "seed0" / "learn"), "--out", str(tmp_path))
     assert code == 0, err
@@ -93,6 +125,7 @@ def test_an_existing_report_is_kept_without_overwrite_and_on_a_failed_run(tiny, 
     (["reproduce", "--episodes", "0"], "--episodes must be a positive integer"),
     (["reproduce", "--change-episodes", "-1"], "--change-episodes must be a positive integer"),
     (["reproduce", "--workers", "0"], "--workers must be a positive integer"),
+    (["reproduce", "--address", "auto"], "--address needs --backend ray"),
     (["reproduce", "--seeds", "1", "1"], "--seeds must be distinct"),
     (["reproduce", "--change", "obstacle_size=2"], "unknown reach_avoid option"),
     (["reproduce", "--task-option", "time_limit_steps=5"], "Lyapunov warm-up"),

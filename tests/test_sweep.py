@@ -1,5 +1,6 @@
 """`chaos-mj sweep`: grid expansion, statistics, the runner on both backends, bad input."""
 
+import argparse
 import csv
 import dataclasses
 import json
@@ -321,3 +322,182 @@ def test_ray_backend_gives_byte_identical_runs(ray_instance, local_sweep, tmp_pa
     assert metrics_bytes(out) == metrics_bytes(local_sweep)
     assert (out / "summary.csv").read_bytes() == (local_sweep / "summary.csv").read_bytes()
     assert [row["status"] for row in read_csv(out / "runs.csv")] == ["trained"] * 4
+
+
+# ---------------------------------------------------------------------------- other drivers
+
+LEARN = ["--task-option", "time_limit_steps=50"]
+
+
+def small_config(**changes):
+    from chaos_mj.training import RunConfig
+
+    fields = {"seed": 3, "episodes": 4, "checkpoint_every": 2,
+              "task_options": {"time_limit_steps": 50}}
+    return dataclasses.replace(RunConfig(**fields), **changes).validate()
+
+
+def changed_config(episodes=3):
+    return small_config(episodes=episodes, checkpoint_every=1,
+                        task_options={"time_limit_steps": 50, "obstacle_radius": 3.0})
+
+
+@pytest.fixture(scope="module")
+def source_run(tmp_path_factory):
+    """A finished run to start from, and the reference continuation by training.start_from."""
+    from chaos_mj.training import start_from
+
+    root = tmp_path_factory.mktemp("start_from")
+    train(small_config(), root / "source", progress=False)
+    start_from(root / "source", root / "reference", changed_config())
+    return root
+
+
+def test_start_from_jobs_are_trained_skipped_and_resumed_byte_identical(source_run, tmp_path):
+    source, reference = source_run / "source", source_run / "reference"
+    job = sweeps.Job(changed_config(), tmp_path / "change", label="change", start_from=source)
+    lines = []
+    [outcome] = sweeps.run_sweep([job], workers=1, progress=False, log=lines.append)
+    assert outcome.status == "trained" and outcome.episodes == 3
+    assert (job.run_dir / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
+    started = json.loads((job.run_dir / "config.json").read_text())["started_from"]
+    assert started["episode"] == 4
+    assert (job.run_dir / started["run"]).resolve() == source.resolve()
+    # Again: finished, so skipped without a worker.
+    before = (job.run_dir / "metrics.csv").stat().st_mtime_ns
+    [again] = sweeps.run_sweep([job], workers=1, progress=False, log=lines.append)
+    assert again.status == "skipped" and (job.run_dir / "metrics.csv").stat().st_mtime_ns == before
+    # Stopped after 2 of its 3 episodes: resumed, and it ends byte-identical.
+    partial = tmp_path / "partial"
+    assert sweeps.run_one(changed_config(episodes=2), partial, start_from=source).ok
+    [resumed] = sweeps.run_sweep([dataclasses.replace(job, run_dir=partial)], workers=1,
+                                 progress=False, log=lines.append)
+    assert resumed.status == "resumed"
+    assert (partial / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
+    # A run that started from elsewhere is refused, and a source without checkpoints fails.
+    refused = sweeps.run_one(changed_config(), job.run_dir, start_from=partial)
+    assert refused.status == "failed" and "started_from differ" in refused.reason
+    missing = sweeps.run_one(changed_config(), tmp_path / "new", start_from=tmp_path / "none")
+    assert missing.status == "failed" and "has no checkpoint" in missing.reason
+    assert not (tmp_path / "new").exists()
+
+
+class StopAt:
+    """A hook that stops training (as Ctrl-C would) when it is called at ``episode``."""
+
+    def __init__(self, episode):
+        self.episode = episode
+
+    def __call__(self, episode, agent, env, run_dir):
+        if episode == self.episode:
+            raise KeyboardInterrupt
+
+
+def test_runs_stopped_in_a_hook_are_resumed_with_their_hooks(source_run, tmp_path):
+    reference = (source_run / "source" / "metrics.csv").read_bytes()
+    # Stopped in a hook after its last row, before that row's checkpoint: not finished.
+    late = tmp_path / "late"
+    assert train(small_config(), late, progress=False, hooks=(StopAt(4),)).stopped == "interrupted"
+    assert len((late / "metrics.csv").read_text().splitlines()) == 1 + 4
+    assert sweeps.run_state(small_config(), late) == "partial"
+    seen = []
+    outcome = sweeps.run_one(small_config(), late, hooks=(lambda e, *_: seen.append(e),))
+    assert outcome.status == "resumed" and seen == [4]
+    assert (late / "metrics.csv").read_bytes() == reference
+    # Stopped in a hook at episode 0 (only the episode-0 checkpoint): the resume calls the
+    # hooks at episode 0 as a new run would.
+    early = tmp_path / "early"
+    with pytest.raises(KeyboardInterrupt):
+        train(small_config(), early, progress=False, hooks=(StopAt(0),))
+    seen.clear()
+    outcome = sweeps.run_one(small_config(), early, hooks=(lambda e, *_: seen.append(e),))
+    assert outcome.status == "resumed" and seen == [0, 1, 2, 3, 4]
+    assert (early / "metrics.csv").read_bytes() == reference
+
+
+def test_a_run_that_spent_its_env_step_budget_is_finished(tmp_path):
+    config = small_config(episodes=1000, max_env_steps=120, checkpoint_every=1000)
+    result = train(config, tmp_path / "run", progress=False)
+    assert result.stopped == "max_env_steps" and len(result.metrics) < 1000
+    assert sweeps.run_state(config, tmp_path / "run") == "finished"
+    outcome = sweeps.run_one(config, tmp_path / "run")
+    assert outcome.status == "skipped" and outcome.episodes == len(result.metrics)
+
+
+def synthetic_run(run_dir, reached, wall=1.5):
+    """A run directory of made-up metrics (and a timing.json) with a known 0.9 crossing."""
+    write_metrics(run_dir, rows_from(reached))
+    (run_dir / "timing.json").write_text(json.dumps({"sessions": [{"wall_seconds": wall}]}))
+    return sweeps.episodes_to_success(read_metrics_of(run_dir))
+
+
+def read_metrics_of(run_dir):
+    from chaos_mj.training import read_metrics
+
+    return read_metrics(run_dir)
+
+
+def test_reproduce_compare_and_seeds_report_episodes_to_success(tmp_path, capsys):
+    """The three drivers' "episodes / env steps to 0.9", on the same run directories, are
+    the sweep's `episodes_to_success`."""
+    from chaos_mj.experiments import compare, reproduce, reproduce_outputs, seeds
+
+    seed_dir = tmp_path / "runs" / "seed0"
+    learn = synthetic_run(seed_dir / "learn", [0] * 20 + [1] * 130)       # at episode 110
+    change = synthetic_run(seed_dir / "change", [0] * 30 + [1] * 120)     # at episode 120
+    assert learn.episode == 110 and change.episode == 120
+
+    # reproduce: runs.csv, per seed and phase.
+    job = reproduce.SeedJob(small_config(episodes=150), changed_config(episodes=150), seed_dir,
+                            tmp_path, 50)
+    outcomes = {phase: [sweeps.Outcome(str(seed_dir / phase), "trained", 150)]
+                for phase in reproduce_outputs.PHASES}
+    rows = read_csv(reproduce_outputs.write_runs_csv([job], outcomes, tmp_path / "runs.csv"))
+    assert [(r["phase"], r["episodes_to_0.9"], r["env_steps_to_0.9"]) for r in rows] == [
+        ("learn", str(learn.episode), str(learn.env_steps)),
+        ("change", str(change.episode), str(change.env_steps))]
+
+    # compare: its table's "env steps to 0.9" (and compare.csv's) for an actor-critic run.
+    log = compare.actor_critic_log(compare.Job("chaotic", 0, 10**6, "default", seed_dir / "learn"))
+    run = compare.summarize_run(log)
+    assert run["env_steps_to_0.9"] == learn.env_steps == compare.steps_to_success(log.episodes)
+    assert f"| 1.00 | 10 | {learn.env_steps:,} | 2 |" in compare.report([run], 10**6, "cmd")
+    assert run["wall_time_s"] == 1.5
+
+    # seeds: the table's first episode at 0.9.
+    for phase, milestone in (("learn", learn), ("change", change)):
+        row = seeds.seed_row(sweeps.Job(small_config(episodes=150), seed_dir / phase),
+                             sweeps.Outcome(str(seed_dir / phase), "skipped", 150), window=20)
+        assert row["first"] == milestone
+    args = argparse.Namespace(
+        agent="chaotic", preset="default", agent_options=[], task_options=[], episodes=150,
+        window=None)
+    seeds.print_table(args, [row])
+    assert f"| 3 | {change.episode} | 1.00 | 1.00 | 10 | 2 |" in capsys.readouterr().out
+
+
+def test_learning_seeds_runs_on_the_runner_and_a_rerun_skips(tmp_path, capsys):
+    from chaos_mj.experiments import seeds
+
+    argv = ["--seeds", "0", "1", "--episodes", "3", *LEARN, "--runs-root", str(tmp_path),
+            "--workers", "2", "--window", "2", "--quiet"]
+    assert seeds.main(argv) == 0
+    out = capsys.readouterr().out
+    assert out.count("trained ") == 2 and "| 0 | never |" in out and "| 1 | never |" in out
+    assert "last-2 success / mean steps |" in out
+    assert "seeds reaching a 100-episode success >= 0.9: 0 of 2" in out
+    runs = sorted(p.parent for p in tmp_path.glob("*/metrics.csv"))
+    assert len(runs) == 2 and all(len((p / "metrics.csv").read_text().splitlines()) == 4
+                                  for p in runs)
+    before = {p: (p / "metrics.csv").stat().st_mtime_ns for p in runs}
+    assert seeds.main(argv) == 0
+    assert "2 of 2 runs already finished: skipped" in capsys.readouterr().out
+    assert {p: (p / "metrics.csv").stat().st_mtime_ns for p in runs} == before
+
+
+def test_ray_backend_runs_start_from_jobs(ray_instance, source_run, tmp_path):
+    job = sweeps.Job(changed_config(), tmp_path / "change", start_from=source_run / "source")
+    [outcome] = sweeps.run_sweep([job], backend="ray", progress=False, log=lambda line: None)
+    assert outcome.status == "trained"
+    assert (job.run_dir / "metrics.csv").read_bytes() == (
+        source_run / "reference" / "metrics.csv").read_bytes()

@@ -27,14 +27,24 @@ def add_arguments(parser):
                         help="episodes between Lyapunov measurements (50)")
     parser.add_argument("--out", type=Path, default=Path("reproduction"),
                         help="output directory (reproduction)")
-    parser.add_argument("--workers", type=int, default=2, help="seeds run at once (2)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="runs at once (2), or CPUs of a new local Ray instance")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="where the runs train: local processes (default) or Ray tasks")
+    parser.add_argument("--address", metavar="auto|HOST:PORT",
+                        help="with --backend ray: the Ray cluster to use (default: start a "
+                        "local instance)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace OUT's previous report (only once the new one is complete)")
 
 
 def run(args) -> int:
+    from chaos_mj.experiments.reproduce import (
+        DEFAULT_CHANGE,
+        ReproduceSettings,
+        reproduce,
+    )
     from chaos_mj.training.config import parse_assignments
-    from chaos_mj.experiments.reproduce import DEFAULT_CHANGE, ReproduceSettings, reproduce
 
     change = parse_assignments(args.change, "--change") if args.change else dict(DEFAULT_CHANGE)
     reproduce(ReproduceSettings(
@@ -43,5 +53,5 @@ def run(args) -> int:
         agent=args.agent, preset=args.preset,
         agent_options=parse_assignments(args.agent_options, "--set"),
         lyapunov_every=args.lyapunov_every, out=args.out, workers=args.workers,
-        overwrite=args.overwrite))
+        overwrite=args.overwrite, backend=args.backend, address=args.address))
     return 0

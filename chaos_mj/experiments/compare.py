@@ -4,8 +4,10 @@
     python scripts/compare.py --seeds 5 --env-steps 1000000 --agents chaotic,noise,ppo --out runs/compare
 
 Every learner runs on the same seeds (the run seed gives the task seed, so episode k starts
-from the same layout for every learner) for the same number of environment steps; seeds
-run in parallel, one process per core. Writes to OUT:
+from the same layout for every learner) for the same number of environment steps; runs go
+in parallel, one process per core. The actor-critics are ordinary run directories trained
+by the sweep's runner (`chaos_mj.experiments.sweep.run_sweep`): a finished one is skipped
+when the command runs again, an interrupted one resumed. Writes to OUT:
 
     compare.md     the tables (also printed): per learner and per run
     compare.csv    one row per run
@@ -14,7 +16,9 @@ run in parallel, one process per core. Writes to OUT:
 
 Metrics, over the episodes that ended within the budget: success rate and mean steps per
 episode (a failure counts its full length, time_limit_steps) over the last 100 episodes;
-environment steps when the 100-episode success rate first reaches 0.9; wall time of the run.
+environment steps when the 100-episode success rate first reaches 0.9 (the sweep's
+`episodes_to_success`, the one definition); wall time of the run (the actor-critics: their
+training sessions, from timing.json; PPO: the whole job).
 
 PPO is Stable-Baselines3's PPO("MlpPolicy") with its default hyper-parameters on the
 Gymnasium environment (tasks.gym_env), actions rescaled to [-1, 1] as SB3 recommends;
@@ -38,9 +42,16 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 
+from chaos_mj.errors import UserError
+from chaos_mj.experiments.sweep.stats import (  # the sweep's definitions, shared
+    SUCCESS_TARGET,  # noqa: F401 (compare.SUCCESS_TARGET, as before)
+    WINDOW,
+    episodes_to_success,
+    final_stats,
+    trailing_mean,
+)
+
 AGENTS = ("chaotic", "noise", "ppo")
-WINDOW = 100  # episodes in the success-rate and steps windows
-SUCCESS_TARGET = 0.9
 COLORS = {"chaotic": "tab:red", "noise": "tab:blue", "ppo": "tab:green"}
 LABELS = {"chaotic": "chaotic (ChNN, causality traces)", "noise": "noise actor-critic (Fig. 4a)",
           "ppo": "PPO (Stable-Baselines3)"}
@@ -73,16 +84,49 @@ class RunLog:
 
 # ---------------------------------------------------------------------------- running
 
-def run_actor_critic(job: Job) -> list[dict]:
-    """The lead's training loop on the chaotic learner or the noise baseline."""
-    from chaos_mj.training import RunConfig, train
+def run_config(job: Job):
+    """The RunConfig of an actor-critic job: stops at its env-step budget."""
+    from chaos_mj.training import RunConfig
 
-    config = RunConfig(task="reach_avoid", agent=job.agent, preset=job.preset, seed=job.seed,
-                       episodes=job.env_steps, max_env_steps=job.env_steps,
-                       checkpoint_every=job.env_steps)
-    result = train(config, run_dir=job.run_dir, overwrite=True, progress=False)
-    return [{key: row[key] for key in ("episode", "steps", "reached", "env_steps")}
-            for row in result.metrics]
+    return RunConfig(task="reach_avoid", agent=job.agent, preset=job.preset, seed=job.seed,
+                     episodes=job.env_steps, max_env_steps=job.env_steps,
+                     checkpoint_every=job.env_steps).validate()
+
+
+def run_actor_critics(jobs: list[Job], workers: int) -> list[RunLog]:
+    """The chaotic learner and the noise baseline on the sweep's runner (`run_sweep`): each
+    job an ordinary run directory, a finished one skipped, an interrupted one resumed; a
+    failed run stops the comparison with its reason."""
+    from chaos_mj.experiments.sweep import Job as SweepJob
+    from chaos_mj.experiments.sweep import run_sweep
+
+    if not jobs:
+        return []
+    runs = [SweepJob(run_config(job), job.run_dir.resolve(), label=f"{job.agent} seed {job.seed}")
+            for job in jobs]
+    outcomes = run_sweep(runs, workers=workers, progress=False,
+                         log=lambda line: print(f"  {line}", flush=True))
+    failed = [f"{run.label}: {outcome.reason or outcome.status}"
+              for run, outcome in zip(runs, outcomes) if not outcome.ok]
+    if failed:
+        raise UserError(f"{len(failed)} of {len(runs)} runs failed (see above); the first: "
+                        f"{failed[0]}")
+    return [actor_critic_log(job) for job in jobs]
+
+
+def actor_critic_log(job: Job) -> RunLog:
+    """A finished actor-critic run's episodes (cut at the budget, also in episodes.csv) and
+    its training wall time (all its sessions, from timing.json)."""
+    import json
+
+    from chaos_mj.training import read_metrics
+
+    rows = [{key: row[key] for key in ("episode", "steps", "reached", "env_steps")}
+            for row in read_metrics(job.run_dir)]
+    episodes = [row for row in rows if row["env_steps"] <= job.env_steps]
+    write_episodes(job.run_dir / "episodes.csv", episodes)
+    sessions = json.loads((job.run_dir / "timing.json").read_text())["sessions"]
+    return RunLog(job, episodes, sum(s["wall_seconds"] for s in sessions))
 
 
 def run_ppo(job: Job) -> list[dict]:
@@ -127,10 +171,10 @@ class EpisodeEnds(gymnasium.Wrapper):
 
 
 def run_job(job: Job) -> RunLog:
-    """Run one job in this process; the episodes are cut at the budget."""
+    """Run one PPO job in this process; the episodes are cut at the budget."""
     job.run_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    episodes = run_ppo(job) if job.agent == "ppo" else run_actor_critic(job)
+    episodes = run_ppo(job)
     wall = time.perf_counter() - start
     episodes = [row for row in episodes if row["env_steps"] <= job.env_steps]
     write_episodes(job.run_dir / "episodes.csv", episodes)
@@ -147,44 +191,50 @@ def write_episodes(path: Path, episodes: list[dict]) -> None:
 
 
 def run_all(jobs: list[Job], workers: int) -> list[RunLog]:
-    """Jobs in parallel, `workers` processes (spawned: torch and numba stay per process).
+    """Every job, `workers` at a time: PPO first (the slowest), then the actor-critics on
+    the sweep's runner. Logs in job order."""
+    ppo = [job for job in jobs if job.agent == "ppo"]
+    logs = run_ppo_jobs(ppo, workers) + run_actor_critics(
+        [job for job in jobs if job.agent != "ppo"], workers)
+    by_job = {log.job: log for log in logs}  # frozen: equal after a trip to a worker
+    return [by_job[job] for job in jobs]
 
-    A process pool that fails loudly: a worker that dies raises BrokenProcessPool instead
-    of hanging the run as multiprocessing.Pool would."""
+
+def run_ppo_jobs(jobs: list[Job], workers: int) -> list[RunLog]:
+    """PPO in its own process pool: it is Stable-Baselines3's, not a chaos_mj run directory
+    (no RunConfig, checkpoints or metrics.csv), so the sweep's runner cannot run it; each
+    run starts afresh. Spawned processes (torch stays per process); a pool that fails
+    loudly: a worker that dies raises BrokenProcessPool instead of hanging."""
+    if not jobs:
+        return []
     if workers == 1:
         return [run_job(job) for job in jobs]
     context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+    with concurrent.futures.ProcessPoolExecutor(min(workers, len(jobs)),
+                                                mp_context=context) as pool:
         return list(pool.map(run_job, jobs))
 
 
 # ---------------------------------------------------------------------------- metrics
 
-def running_mean(values: np.ndarray, window: int = WINDOW) -> np.ndarray:
-    """Mean over the last `window` values (fewer at the start)."""
-    sums = np.cumsum(np.insert(np.asarray(values, dtype=float), 0, 0.0))
-    ends = np.arange(1, len(values) + 1)
-    starts = np.maximum(ends - window, 0)
-    return (sums[ends] - sums[starts]) / (ends - starts)
+running_mean = trailing_mean
+"""Mean over the last `window` values (fewer at the start): the sweep's `trailing_mean`."""
 
 
 def steps_to_success(episodes: list[dict]) -> int | None:
-    """Env steps at the first episode whose last-100 success rate is >= 0.9 (None: never)."""
-    if len(episodes) < WINDOW:
-        return None
-    reached = np.array([row["reached"] for row in episodes], dtype=float)
-    rate = running_mean(reached)
-    hits = np.flatnonzero(rate[WINDOW - 1:] >= SUCCESS_TARGET)
-    return int(episodes[hits[0] + WINDOW - 1]["env_steps"]) if hits.size else None
+    """Env steps at the first episode whose last-100 success rate is >= 0.9 (None: never):
+    `episodes_to_success`'s env steps (rows without an episode number count from 1)."""
+    milestone = episodes_to_success([{"episode": i + 1, **row} for i, row in enumerate(episodes)])
+    return None if milestone is None else milestone.env_steps
 
 
 def summarize_run(log: RunLog) -> dict:
-    last = log.episodes[-WINDOW:]
+    success, steps = final_stats(log.episodes)
     return {
         "agent": log.job.agent, "seed": log.job.seed, "episodes": len(log.episodes),
         "env_steps": log.episodes[-1]["env_steps"] if log.episodes else 0,
-        "success_last100": float(np.mean([r["reached"] for r in last])) if last else float("nan"),
-        "steps_last100": float(np.mean([r["steps"] for r in last])) if last else float("nan"),
+        "success_last100": float("nan") if success is None else success,
+        "steps_last100": float("nan") if steps is None else steps,
         "env_steps_to_0.9": steps_to_success(log.episodes),
         "wall_time_s": round(log.wall_time, 1),
     }
@@ -336,12 +386,16 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("PPO needs Stable-Baselines3: pip install torch (CPU build) then "
                          "pip install 'chaos-mj[baselines]'; or pass --agents chaotic,noise")
     presets = {"chaotic": args.chaotic_preset, "noise": args.noise_preset, "ppo": "-"}
-    # Slowest learner first, so the pool does not end on one long job.
+    # PPO (the slowest) first, in its own pool; then the actor-critics on the sweep's runner.
     jobs = [Job(agent, seed, args.env_steps, presets[agent], args.out / "runs" / f"{agent}-seed{seed}")
             for agent in sorted(args.agents, key=lambda a: a != "ppo") for seed in args.seeds]
     args.out.mkdir(parents=True, exist_ok=True)
     print(f"{len(jobs)} runs of {args.env_steps:,} env steps on {args.workers} processes")
-    logs = run_all(jobs, args.workers)
+    try:
+        logs = run_all(jobs, args.workers)
+    except UserError as exc:
+        print(f"compare: error: {exc}", file=sys.stderr)
+        return 1
     logs.sort(key=lambda log: (AGENTS.index(log.job.agent), log.job.seed))
 
     runs = [summarize_run(log) for log in logs]

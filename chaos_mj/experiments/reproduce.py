@@ -1,25 +1,33 @@
 """The paper's Fig. 6 and claims, from scratch, in one call (``chaos-mj reproduce``).
 
-For every seed (in parallel, one process each): train `--episodes` episodes measuring the
-Lyapunov exponent every `--lyapunov-every` episodes; then change the environment (`--change`,
-default obstacle_radius=3.0) and keep training the same agent for `--change-episodes`; then
-roll out the saved checkpoints on fixed layouts. Finally draw the figures and write
-OUT/report.md. Layout of OUT:
+Two sweeps on the sweep's runner (`chaos_mj.experiments.sweep.run_sweep`, local processes
+or Ray, `--workers` runs at once): first every seed trains `--episodes` episodes, measuring
+the Lyapunov exponent every `--lyapunov-every` episodes; then every seed's agent goes on in
+the changed environment (`--change`, default obstacle_radius=3.0) for `--change-episodes`
+(jobs with `start_from`: each starts from its learning run's last checkpoint). Then the
+saved checkpoints are rolled out on fixed layouts (a process pool here), the figures drawn
+and OUT/report.md written. Layout of OUT:
 
     report.md                     claims, verdicts and numbers, figures embedded
     learning_curve.png  exploration.png  lyapunov.png  trajectories_seed<N>.png
+    runs.csv                      per seed and phase: final success and steps, episodes and
+                                  env steps to 100-episode success 0.9 (`episodes_to_success`)
+    settings.json  timing.json    what was run; wall time per seed and phase
     runs/seed<N>/learn/           a normal run directory (+ lyapunov.csv)
     runs/seed<N>/change/          the continuation in the changed environment
     runs/seed<N>/trajectories.json
 
 Everything is built in OUT.partial and moved to OUT only once complete, so a failed or
-interrupted reproduction never destroys an earlier one. Each worker prints a progress line
-every tenth of a phase (`Progress`), e.g. ``seed 0 learn: 600/3000 episodes, success 0.42
-(last 300), ETA 6.1 min``.
+interrupted reproduction never destroys an earlier one; the same command again continues an
+interrupted one (the runner skips its finished runs and resumes the others) if its settings
+are the same, else starts it afresh. Each run prints a progress line every tenth of a phase
+(`Progress`), e.g. ``seed 0 learn: 600/3000 episodes, success 0.42 (last 300), ETA 6.1
+min``, and the runner a line when it finishes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import multiprocessing
@@ -30,61 +38,17 @@ import time
 from pathlib import Path
 
 from chaos_mj.errors import UserError
+from chaos_mj.experiments.reproduce_outputs import (
+    _setup,
+    _summary_figures,
+    write_runs_csv,
+)
+from chaos_mj.training.progress import Progress
 
 DEFAULT_CHANGE = {"obstacle_radius": 3.0}
 """Why not move the goal: the sensors are egocentric and see no walls, so a moved goal looks
 like the old task from everywhere; a bigger obstacle changes both what the robot sees and
 where it collides, so the old policy must be changed."""
-
-
-# ---------------------------------------------------------------------------- progress
-
-class Progress:
-    """Training hook: a line on stdout (flushed, so it comes through a worker process at
-    once) every ``every`` episodes and at the last: episodes done, the success rate since
-    the previous line and the phase's ETA from its mean rate so far.
-
-    It only reads the task's facts after the episode (``env.task.step_facts()``) and the
-    clock, so a run's metrics are byte-identical with and without it.
-    """
-
-    def __init__(self, name: str, episodes: int, every: int | None = None, stream=None):
-        self.name, self.episodes = name, episodes
-        self.every = every or max(1, episodes // 10)
-        self.stream = stream
-        self._start, self._first = None, 0
-        self._hits = self._seen = 0
-
-    def __call__(self, episode: int, agent, env, run_dir) -> None:
-        now = time.perf_counter()
-        if self._start is None:  # episode 0 (a new phase) or the first one after a resume
-            self._start, self._first = now, episode
-            if episode == 0:
-                return
-        success = _success_index(env.task)
-        if success is not None:
-            self._hits += bool(env.task.step_facts()[success])
-        self._seen += 1
-        if episode % self.every and episode != self.episodes:
-            return
-        line = f"{self.name}: {episode}/{self.episodes} episodes"
-        if success is not None:
-            line += f", success {self._hits / self._seen:.2f} (last {self._seen})"
-        done = episode - self._first
-        left = (now - self._start) / max(done, 1) * (self.episodes - episode)
-        line += (f", ETA {_duration(left)}" if episode < self.episodes else
-                 f", took {_duration(now - self._start)}")
-        print(line, file=self.stream or sys.stdout, flush=True)
-        self._hits = self._seen = 0
-
-
-def _duration(seconds: float) -> str:
-    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.1f} min"
-
-
-def _success_index(task) -> int | None:
-    facts = getattr(task, "EPISODE_FACTS", ())
-    return next((i for i, fact in enumerate(facts) if len(fact) > 3 and fact[3]), None)
 
 
 # ---------------------------------------------------------------------------- one seed
@@ -99,38 +63,83 @@ class SeedJob:
     figure_dir: Path
     lyapunov_every: int
 
+    @property
+    def learn_dir(self) -> Path:
+        return self.seed_dir / "learn"
+
+    @property
+    def change_dir(self) -> Path:
+        return self.seed_dir / "change"
+
+
+
+
+def sweep_jobs(jobs: list[SeedJob]) -> tuple[list, list]:
+    """The runner's jobs of both phases: (learning runs, changed-environment runs). Each
+    has a Lyapunov and a progress hook; a changed-environment run starts from its seed's
+    learning run, so the second list runs once the first has finished."""
+    from chaos_mj.analysis.closed_loop import LyapunovMonitor
+    from chaos_mj.experiments.sweep import Job
+
+    def phase_job(job: SeedJob, phase: str) -> Job:
+        config = job.learn if phase == "learn" else job.change
+        name = f"seed {config.seed} {phase}"
+        return Job(config, job.seed_dir / phase,
+                   hooks=(LyapunovMonitor(config, job.lyapunov_every),
+                          Progress(name, config.episodes)),
+                   label=name, start_from=job.learn_dir if phase == "change" else None)
+
+    return ([phase_job(job, "learn") for job in jobs],
+            [phase_job(job, "change") for job in jobs])
+
+
+def _train_phase(runs: list, args: ReproduceSettings) -> list:
+    """One phase's runs on the sweep's runner; a failed run stops the reproduction."""
+    from chaos_mj.experiments.sweep import run_sweep
+
+    outcomes = run_sweep(runs, backend=args.backend, workers=args.workers,
+                         address=args.address, progress=False,
+                         log=lambda line: print(line, flush=True))
+    for run, outcome in zip(runs, outcomes):
+        if not outcome.ok:
+            reason = outcome.reason or f"{outcome.status} at episode {outcome.episodes}"
+            raise UserError(f"{run.label} {outcome.status}: {reason}")
+    return outcomes
+
+
+@contextlib.contextmanager
+def _ray_session(args: ReproduceSettings):
+    """With the Ray backend: one Ray connection for both phases (each `run_sweep` uses the
+    instance this process holds), closed at the end if this opened it."""
+    if args.backend != "ray":
+        yield
+        return
+    from chaos_mj.experiments.sweep.ray_backend import connect_ray, import_ray
+
+    ray = import_ray()
+    started = connect_ray(ray, args.address, args.workers)
+    try:
+        yield
+    finally:
+        if started:
+            ray.shutdown()
+
 
 def reproduce_seed(job: SeedJob) -> dict:
-    """Both training phases and the trajectory rollouts of one seed; returns wall times."""
-    from chaos_mj.analysis.closed_loop import LyapunovMonitor
-    from chaos_mj.training import start_from, train
-
+    """The trajectory rollouts of one seed (once both its phases are trained); returns its
+    figure's name and wall time."""
     seed = job.learn.seed
-    learn_dir, change_dir = job.seed_dir / "learn", job.seed_dir / "change"
     start = time.perf_counter()
-    print(f"seed {seed}: learning, {job.learn.episodes} episodes", flush=True)
-    train(job.learn, learn_dir, progress=False,
-          hooks=(LyapunovMonitor(job.learn, job.lyapunov_every),
-                 Progress(f"seed {seed} learn", job.learn.episodes)))
-    learned = time.perf_counter()
-    print(f"seed {seed}: learned in {learned - start:.0f} s; environment changed, "
-          f"{job.change.episodes} more episodes", flush=True)
-    start_from(learn_dir, change_dir, job.change,
-               hooks=(LyapunovMonitor(job.change, job.lyapunov_every),
-                      Progress(f"seed {seed} change", job.change.episodes)))
-    changed = time.perf_counter()
     print(f"seed {seed} trajectories: rolling out the checkpoints on fixed layouts",
           flush=True)
-    figure = _trajectories(seed, learn_dir, change_dir, job.seed_dir, job.figure_dir)
-    done = time.perf_counter()
-    print(f"seed {seed}: done in {done - start:.0f} s", flush=True)
-    return {"seed": seed, "learn_s": learned - start, "change_s": changed - learned,
-            "trajectories_s": done - changed, "trajectory_figure": figure}
+    figure = _trajectories(seed, job.learn_dir, job.change_dir, job.seed_dir, job.figure_dir)
+    return {"seed": seed, "trajectories_s": time.perf_counter() - start,
+            "trajectory_figure": figure}
 
 
 def _trajectories(seed, learn_dir, change_dir, seed_dir, figure_dir) -> str:
     """Roll out the checkpoints before/middle/after learning and before/after re-learning."""
-    from chaos_mj.analysis import closed_loop as analysis, trajectories as rollouts_module
+    from chaos_mj.analysis import trajectories as rollouts_module
     from chaos_mj.training import checkpoints as checkpoint
     from chaos_mj.viz import plots as figures
     from chaos_mj.viz import report
@@ -188,9 +197,20 @@ class ReproduceSettings:
     out: Path = Path("reproduction")
     """Output directory."""
     workers: int = 2
-    """Seeds run at once."""
+    """Runs at once (local backend, and the trajectory rollouts), or CPUs of a new local
+    Ray instance."""
     overwrite: bool = False
     """Replace OUT's previous report (only once the new one is complete)."""
+    backend: str = "local"
+    """The runner's backend: "local" (a process per run) or "ray"."""
+    address: str | None = None
+    """With backend "ray": the cluster ("auto" or HOST:PORT; default a new local instance)."""
+
+    def identity(self) -> dict:
+        """What decides the runs' results (not where or how they run): settings.json, which
+        an interrupted reproduction must match to be continued."""
+        return {k: v for k, v in dataclasses.asdict(self).items()
+                if k not in ("out", "workers", "overwrite", "backend", "address")}
 
 
 def _jobs(args: ReproduceSettings, staging: Path) -> list[SeedJob]:
@@ -205,6 +225,9 @@ def _jobs(args: ReproduceSettings, staging: Path) -> list[SeedJob]:
         raise UserError(f"--workers must be a positive integer, got {args.workers}")
     if args.lyapunov_every < 1:
         raise UserError(f"--lyapunov-every must be a positive integer, got {args.lyapunov_every}")
+    from chaos_mj.experiments.sweep import check_backend
+
+    check_backend(args.backend, args.workers, args.address)
     if len(set(args.seeds)) != len(args.seeds) or min(args.seeds) < 0:
         raise UserError(f"--seeds must be distinct non-negative integers, got {args.seeds}")
     task_options, change, agent_options = args.task_options, args.change, args.agent_options
@@ -256,23 +279,36 @@ def reproduce(args: ReproduceSettings) -> Path:
 
     out = Path(args.out)
     _check_out_dir(out, args.overwrite)
-    staging = out.with_name(out.name + ".partial")
+    # Absolute: the runs' directories must be the same path for every worker (Ray too).
+    staging = out.with_name(out.name + ".partial").resolve()
     jobs = _jobs(args, staging)
-    shutil.rmtree(staging, ignore_errors=True)
-    staging.mkdir(parents=True)
+    _prepare_staging(staging, args)
     start = time.perf_counter()
     try:
         workers = min(args.workers, len(jobs))
-        print(f"reproducing {len(jobs)} seed{'s' if len(jobs) > 1 else ''} on {workers} "
-              f"worker{'s' if workers > 1 else ''}: {args.episodes} learning + "
-              f"{args.change_episodes} changed-environment episodes each; a progress line "
-              "every tenth of a phase", flush=True)
+        where = (f"{workers} worker{'s' if workers > 1 else ''}" if args.backend == "local"
+                 else f"Ray ({args.address or f'a local instance, {args.workers} CPUs'})")
+        print(f"reproducing {len(jobs)} seed{'s' if len(jobs) > 1 else ''} on {where}: "
+              f"{args.episodes} learning + {args.change_episodes} changed-environment "
+              "episodes each; a progress line every tenth of a phase", flush=True)
+        learn_runs, change_runs = sweep_jobs(jobs)
+        with _ray_session(args):
+            print(f"learning: {len(jobs)} run(s) of {args.episodes} episodes", flush=True)
+            learned = _train_phase(learn_runs, args)
+            print(f"environment changed ({_options_text(args.change)}): {len(jobs)} run(s) "
+                  f"of {args.change_episodes} more episodes, each from its learning run",
+                  flush=True)
+            changed = _train_phase(change_runs, args)
         if workers == 1:
             results = [reproduce_seed(job) for job in jobs]
         else:
             with multiprocessing.get_context("spawn").Pool(workers) as pool:
                 results = pool.map(reproduce_seed, jobs, chunksize=1)
+        results = [{"seed": r["seed"], "learn_s": a.wall_seconds, "change_s": b.wall_seconds,
+                    **{k: v for k, v in r.items() if k != "seed"}}
+                   for r, a, b in zip(results, learned, changed)]
         print("all seeds done: drawing the figures and writing the report", flush=True)
+        write_runs_csv(jobs, {"learn": learned, "change": changed}, staging / "runs.csv")
         figures = _summary_figures(jobs, staging)
         evidence = [report.read_seed(job.learn.seed, job.seed_dir) for job in jobs]
         claims = report.evaluate(evidence, figures)
@@ -282,8 +318,8 @@ def reproduce(args: ReproduceSettings) -> Path:
             {"wall_seconds": round(time.perf_counter() - start, 1), "seeds": results},
             indent=2) + "\n")
     except BaseException:
-        print(f"reproduction stopped: its partial results are in {staging}; "
-              f"{out} is unchanged", file=sys.stderr)
+        print(f"reproduction stopped: its partial results are in {staging} (the same "
+              f"command continues it); {out} is unchanged", file=sys.stderr)
         raise
     _publish(staging, out)
     n = len(jobs)
@@ -292,52 +328,22 @@ def reproduce(args: ReproduceSettings) -> Path:
     return out / "report.md"
 
 
-def _summary_figures(jobs: list[SeedJob], out: Path) -> dict[str, str]:
-    """Learning curve, exploration and Lyapunov figures of all seeds, both phases end to end."""
-    from chaos_mj.viz import plots as figures
-    from chaos_mj.analysis.closed_loop import read_lyapunov
-    from chaos_mj.training import read_metrics
-    from chaos_mj.training.run_dir import RunDirectory
-
-    series = []
-    for job in jobs:
-        offset = job.learn.episodes
-        learn_dir, change_dir = job.seed_dir / "learn", job.seed_dir / "change"
-        metrics = read_metrics(learn_dir) + [
-            {**r, "episode": r["episode"] + offset} for r in read_metrics(change_dir)]
-        lyapunov = read_lyapunov(learn_dir) + [
-            {**r, "episode": r["episode"] + offset} for r in read_lyapunov(change_dir)]
-        series.append(figures.Series(f"seed {job.learn.seed}", metrics, lyapunov, offset))
-    success = RunDirectory(jobs[0].seed_dir / "learn").success_column()
-    paths = {"learning_curve": figures.learning_curves(series, out / "learning_curve.png",
-                                                       success_column=success),
-             "exploration": figures.exploration(series, out / "exploration.png"),
-             "lyapunov": figures.lyapunov(series, out / "lyapunov.png")}
-    named = {key: path.name for key, path in paths.items()}
-    named["trajectories"] = f"trajectories_seed{jobs[0].learn.seed}.png"
-    return named
+def _prepare_staging(staging: Path, args: ReproduceSettings) -> None:
+    """Keep an interrupted reproduction of the same settings (its runs are continued), else
+    start an empty OUT.partial holding settings.json."""
+    settings = staging / "settings.json"
+    wanted = json.dumps(args.identity(), indent=2) + "\n"
+    try:
+        if settings.read_text() == wanted:
+            print(f"continuing the interrupted reproduction in {staging}: finished runs "
+                  "are skipped, interrupted ones resumed", flush=True)
+            return
+    except (OSError, UnicodeDecodeError):
+        pass
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    settings.write_text(wanted)
 
 
-def _setup(args, jobs, results, wall: float) -> dict:
-    from chaos_mj.analysis.closed_loop import LyapunovSettings
-
-    def options(d):
-        return ", ".join(f"{k}={json.dumps(v)}" for k, v in d.items())
-
-    change = {k: v for k, v in jobs[0].change.task_options.items()
-              if jobs[0].learn.task_options.get(k) != v}
-    command = ["chaos-mj reproduce", "--seeds", *map(str, args.seeds), "--episodes",
-               str(args.episodes), "--change-episodes", str(args.change_episodes)]
-    command += [f"--change {k}={json.dumps(v)}" for k, v in change.items()]
-    command += [f"--task-option {k}={json.dumps(v)}" for k, v in jobs[0].learn.task_options.items()]
-    command += [f"--set {k}={json.dumps(v)}" for k, v in args.agent_options.items()]
-    command += ["--lyapunov-every", str(args.lyapunov_every), "--workers", str(args.workers)]
-    return {"seeds": list(args.seeds), "episodes": args.episodes,
-            "change_episodes": args.change_episodes, "change_text": options(change),
-            "task_text": options(jobs[0].learn.task_options) or "the defaults",
-            "agent": args.agent, "preset": args.preset,
-            "agent_options": options(jobs[0].learn.agent_options),
-            "wall_minutes": wall / 60, "workers": min(args.workers, len(jobs)),
-            "command": " ".join(command), "lyapunov_every": args.lyapunov_every,
-            "lyapunov": dataclasses.asdict(LyapunovSettings()),
-            "trajectory_figures": [r["trajectory_figure"] for r in results]}
+def _options_text(options: dict) -> str:
+    return ", ".join(f"{k}={json.dumps(v)}" for k, v in options.items())

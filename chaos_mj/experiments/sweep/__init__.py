@@ -19,14 +19,32 @@ The pieces are independent so that other drivers can reuse them: `expand` (grid 
 """
 
 from chaos_mj.experiments.sweep.grid import (  # noqa: F401 (the package API)
-    Configuration, Sweep, expand, parse_list_assignments, split_list,
+    Configuration,
+    Sweep,
+    expand,
+    parse_list_assignments,
+    split_list,
 )
 from chaos_mj.experiments.sweep.runner import (  # noqa: F401
-    Job, Outcome, check_backend, run_one, run_state, run_sweep,
+    Job,
+    Outcome,
+    check_backend,
+    run_one,
+    run_state,
+    run_sweep,
 )
 from chaos_mj.experiments.sweep.stats import (  # noqa: F401
-    Estimate, Milestone, bootstrap_band, bootstrap_ci, episodes_to_success, final_stats,
+    Estimate,
+    Milestone,
+    bootstrap_band,
+    bootstrap_ci,
+    episodes_to_success,
+    final_stats,
 )
 from chaos_mj.experiments.sweep.summary import (  # noqa: F401
-    ConfigSummary, RunSummary, aggregate, summarise, write_sweep_json,
+    ConfigSummary,
+    RunSummary,
+    aggregate,
+    summarise,
+    write_sweep_json,
 )

@@ -5,18 +5,24 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import multiprocessing
 import os
-import sys
 import shutil
+import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 from chaos_mj.errors import UserError
-from chaos_mj.experiments.sweep.stats import WINDOW, final_stats
-from chaos_mj.training import RunConfig, read_metrics, read_run_config, train
+from chaos_mj.experiments.sweep.stats import final_stats
+from chaos_mj.training import (
+    RunConfig,
+    checkpoints,
+    read_metrics,
+    read_run_config,
+    start_from,
+    train,
+)
+from chaos_mj.training.run_dir import RunDirectory
 
 PROGRESS_FILE = "progress"
 """Episodes done so far, written into the run directory by `run_one` (never metrics.csv)."""
@@ -40,6 +46,12 @@ class Job:
     the worker); they must not change the run's metrics."""
     label: str = ""
     """Name in the progress lines (default: the run directory)."""
+    start_from: Path | None = None
+    """A source run directory: a new run starts from its last checkpoint (learner and task
+    generator, `chaos_mj.training.start_from`; e.g. the same agent in a changed task),
+    counting its episodes from 0. The source must be finished before this job runs (run
+    the sources' sweep first). Like any job, a finished run is skipped and a partial one
+    resumed; a directory holding a run that started elsewhere is refused."""
 
 
 @dataclasses.dataclass
@@ -87,20 +99,56 @@ class ProgressHook:
             os.replace(tmp, path)
 
 
-def run_one(config: RunConfig, run_dir: str | os.PathLike, hooks: tuple = ()) -> Outcome:
-    """Bring one run to `config.episodes`: skip it if finished, resume it if it has a
-    checkpoint, else start it. Never raises (a failure is an Outcome with a reason), so
-    one bad run cannot stop a sweep. The same code on every backend."""
+class StartFrom:
+    """`Job.start_from` on its way to a worker: the first of the hooks handed to `run_one`,
+    so that every backend's call ``run_one(config, run_dir, hooks)`` carries it. As a hook
+    it does nothing (`run_one` takes it out before training)."""
+
+    def __init__(self, source: str | os.PathLike):
+        self.source = str(source)
+
+    def __call__(self, episode: int, agent, env, run_dir) -> None:
+        pass
+
+    def __repr__(self) -> str:
+        return f"StartFrom({self.source!r})"
+
+
+def worker_hooks(job: Job) -> tuple:
+    """The hooks a backend passes to `run_one` for ``job``: its own, after a `StartFrom`
+    when it has a source run."""
+    return ((StartFrom(job.start_from),) if job.start_from is not None else ()) + tuple(job.hooks)
+
+
+def _split_start_from(hooks: tuple, source) -> tuple[tuple, Path | None]:
+    markers = [h for h in hooks if isinstance(h, StartFrom)]
+    hooks = tuple(h for h in hooks if not isinstance(h, StartFrom))
+    if source is None and markers:
+        source = markers[0].source
+    return hooks, (None if source is None else Path(source))
+
+
+def run_one(config: RunConfig, run_dir: str | os.PathLike, hooks: tuple = (),
+            start_from: str | os.PathLike | None = None) -> Outcome:
+    """Bring one run to `config.episodes` (or its `max_env_steps`): skip it if finished,
+    resume it if it has a checkpoint, else start it (from ``start_from``'s last checkpoint
+    when given, see `Job.start_from`; a `StartFrom` among the hooks says the same). Never
+    raises (a failure is an Outcome with a reason), so one bad run cannot stop a sweep. The
+    same code on every backend."""
     run_dir = Path(run_dir)
     start = time.perf_counter()
     try:
-        state = run_state(config, run_dir)
+        hooks, source = _split_start_from(tuple(hooks), start_from)
+        state = run_state(config, run_dir, source)
         if state == "finished":
             return _finished_outcome(config, run_dir, "skipped", 0.0)
         all_hooks = (ProgressHook(config.episodes), *hooks)
         if state == "partial":  # train's resume drops rows past the checkpoint, torn ones too
+            _replay_episode_zero(run_dir, hooks)
             result = train(None, run_dir, resume=True, progress=False, hooks=all_hooks,
                            episodes=config.episodes)
+        elif source is not None:
+            result = _start_from(source, run_dir, config, all_hooks)
         else:
             result = train(config, run_dir, progress=False, hooks=all_hooks)
         wall = time.perf_counter() - start
@@ -113,25 +161,63 @@ def run_one(config: RunConfig, run_dir: str | os.PathLike, hooks: tuple = ()) ->
                        reason=one_line(exc))
 
 
-def run_state(config: RunConfig, run_dir: Path) -> str:
+def _start_from(source: Path, run_dir: Path, config: RunConfig, hooks: tuple):
+    if not any((source / "checkpoints").glob("ep*.npz")):
+        raise UserError(f"cannot start {run_dir} from {source}: it has no checkpoint "
+                        "(run its sweep first)")
+    if run_dir.is_dir() and not any(run_dir.iterdir()):
+        run_dir.rmdir()  # killed right after start_from made it: take its place
+    return start_from(source, run_dir, config, hooks=hooks)
+
+
+def _replay_episode_zero(run_dir: Path, hooks: tuple) -> None:
+    """A run stopped before its first regular checkpoint resumes from episode 0, where
+    train's resume calls no hooks, and the stop may have come while they ran (e.g. during a
+    Lyapunov measurement): call them at episode 0 on the saved state, as a new run would.
+    They never change the run's metrics; a hook that did finish just writes the same again."""
+    from chaos_mj.training import make_agent, make_env
+
+    if not hooks or max(checkpoints.episodes_saved(run_dir / "checkpoints")) != 0:
+        return
+    config = read_run_config(run_dir)
+    env = make_env(config)
+    agent = make_agent(config, env)
+    checkpoints.restore(checkpoints.load(checkpoints.latest(run_dir / "checkpoints")), agent, env)
+    for hook in hooks:
+        hook(0, agent, env, run_dir)
+
+
+def run_state(config: RunConfig, run_dir: Path, start_from: Path | None = None) -> str:
     """"finished", "partial" (has a checkpoint to resume from) or "new".
 
     Refuses (UserError) a directory holding a different run, so a sweep never mixes two
     configurations' episodes; episodes and checkpoint_every may differ (they do not change
-    the metrics)."""
+    the metrics). With ``start_from``, also one that did not start from that run.
+    Finished: its rows and its last checkpoint reach `config.episodes`, or (a run with
+    `max_env_steps`) its last checkpoint had done those env steps."""
+    run_dir = Path(run_dir)
     if not (run_dir / "config.json").is_file():
         return "new"
     saved = read_run_config(run_dir).to_dict()
     wanted = config.to_dict()
     differs = [k for k in wanted if k not in ("episodes", "checkpoint_every")
                and saved[k] != wanted[k]]
+    if start_from is not None and not _started_from(run_dir, Path(start_from)):
+        differs.append("started_from")
     if differs:
         raise UserError(f"{run_dir} holds a different run ({', '.join(differs)} differ); "
                         "move it away or choose another --out")
     rows = complete_rows(run_dir / "metrics.csv")
-    if rows >= config.episodes:
+    saved_episodes = checkpoints.episodes_saved(run_dir / "checkpoints")
+    last = saved_episodes[-1] if saved_episodes else None
+    # Finished once its checkpoints reach the target too: a run stopped after writing its
+    # last rows but before their checkpoint (e.g. in a hook) resumes from the checkpoint,
+    # doing those rows and their hooks again.
+    if rows >= config.episodes and (last is None or last >= config.episodes):
         return "finished"
-    if any((run_dir / "checkpoints").glob("ep*.npz")):
+    if last is not None and _budget_spent(config, run_dir, last):
+        return "finished"
+    if last is not None:
         return "partial"
     if rows:
         raise UserError(f"{run_dir} has metrics but no checkpoint to resume from; move it away")
@@ -139,6 +225,27 @@ def run_state(config: RunConfig, run_dir: Path) -> str:
     # runs were created whole can look like this): nothing to keep.
     shutil.rmtree(run_dir)
     return "new"
+
+
+def _started_from(run_dir: Path, source: Path) -> bool:
+    """Whether the run in ``run_dir`` was started from ``source`` (its config.json says so)."""
+    recorded = RunDirectory(run_dir).read_payload().get("started_from")
+    if not isinstance(recorded, dict) or "run" not in recorded:
+        return False
+    return (run_dir / recorded["run"]).resolve() == source.resolve()
+
+
+def _budget_spent(config: RunConfig, run_dir: Path, episode: int) -> bool:
+    """Whether a run with `max_env_steps` had done them by ``episode`` (its last
+    checkpoint), so that training from there would stop at once."""
+    if config.max_env_steps is None or episode < 1:
+        return False
+    lines = (run_dir / "metrics.csv").read_bytes().split(b"\n")
+    rows = lines[1:-1]  # the header; what follows the last newline is empty or torn
+    if len(rows) < episode:
+        return False
+    column = lines[0].decode().split(",").index("env_steps")
+    return int(rows[episode - 1].split(b",")[column]) >= config.max_env_steps
 
 
 def complete_rows(path: Path) -> int:
@@ -184,6 +291,8 @@ def run_sweep(jobs: list[Job], *, backend: str = "local", workers: int | None = 
     pending = [(i, job) for i, job in enumerate(jobs) if outcomes[i] is None]
     # Start the backend first: a cluster that cannot be reached fails before the bar shows.
     events = runner(pending) if pending else (event for event in ())
+    from chaos_mj.experiments.sweep.display import _Display  # imports runner
+
     display = _Display(jobs, outcomes, progress, log)
     if len(pending) < len(jobs):
         display.line(f"{len(jobs) - len(pending)} of {len(jobs)} runs already finished: skipped")
@@ -205,7 +314,8 @@ def run_sweep(jobs: list[Job], *, backend: str = "local", workers: int | None = 
 
 def _already_finished(job: Job) -> bool:
     try:
-        return run_state(job.config, Path(job.run_dir)) == "finished"
+        source = None if job.start_from is None else Path(job.start_from)
+        return run_state(job.config, Path(job.run_dir), source) == "finished"
     except UserError:
         return False  # run_one reports it as this job's failure
 
@@ -241,6 +351,10 @@ def _backend(name: str, workers: int | None, address: str | None):
     (index, outcome) as jobs finish and None on each idle poll."""
     workers = check_backend(name, workers, address)
     if name == "local":
+        from chaos_mj.experiments.sweep.local_backend import (
+            _run_local,  # imports runner
+        )
+
         return lambda pending: _run_local(pending, workers)
 
     def ray_runner(pending):
@@ -251,119 +365,9 @@ def _backend(name: str, workers: int | None, address: str | None):
         )
 
         ray = import_ray()
+        # Ray tasks call run_one(config, run_dir, hooks): a source run rides in the hooks.
+        pending = [(i, dataclasses.replace(job, hooks=worker_hooks(job), start_from=None))
+                   for i, job in pending]
         return _run_ray(ray, pending, started=connect_ray(ray, address, workers))
 
     return ray_runner
-
-
-class _Display:
-    """The sweep's one progress bar and its one line per finished run."""
-
-    def __init__(self, jobs: list[Job], outcomes: list, enabled: bool, log):
-        from tqdm import tqdm
-
-        self.jobs, self.outcomes = jobs, outcomes
-        self.log = log or (lambda text: tqdm.write(text, file=sys.stdout))
-        self.bar = tqdm(total=sum(job.config.episodes for job in jobs), initial=self._done(),
-                        unit="ep", desc="sweep", disable=not enabled, dynamic_ncols=True)
-        self.refresh()
-
-    def _done(self) -> int:
-        """Episodes done: a job with an outcome counts in full (a failed one will do no
-        more); a running or pending one by its progress file."""
-        return sum(job.config.episodes if outcome is not None else _progress_of(job)
-                   for job, outcome in zip(self.jobs, self.outcomes))
-
-    def refresh(self) -> None:
-        if self.bar.disable:
-            return
-        finished = [o for o in self.outcomes if o is not None]
-        failed = sum(not o.ok for o in finished)
-        self.bar.n = self._done()
-        self.bar.set_postfix_str(f"runs {len(finished)}/{len(self.jobs)}"
-                                 + (f", {failed} failed" if failed else ""), refresh=False)
-        self.bar.refresh()
-
-    def finished(self, i: int) -> None:
-        self.line(_outcome_line(self.jobs[i], self.outcomes[i]))
-
-    def line(self, text: str) -> None:
-        self.log(text)
-
-    def close(self) -> None:
-        self.refresh()
-        self.bar.close()
-
-
-def _progress_of(job: Job) -> int:
-    try:
-        return min(int((Path(job.run_dir) / PROGRESS_FILE).read_text()), job.config.episodes)
-    except (OSError, ValueError):
-        return 0
-
-
-def _outcome_line(job: Job, outcome: Outcome) -> str:
-    name = job.label or str(job.run_dir)
-    if outcome.status == "failed":
-        return f"FAILED {name}: {outcome.reason}"
-    if outcome.status == "interrupted":
-        return f"interrupted {name} at episode {outcome.episodes}"
-    return (f"{outcome.status} {name}: {outcome.episodes} episodes, last {WINDOW}: success "
-            f"{outcome.success:.2f}, steps {outcome.steps:.0f}; {outcome.wall_seconds:.0f} s")
-
-
-# ---------------------------------------------------------------------------- local backend
-
-def _run_local(pending: list[tuple[int, Job]], workers: int) -> Iterator:
-    """Jobs in a pool of spawned processes (spawn: no fork of a driver that holds threads)."""
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)),
-                               mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_handle_interrupts_in_worker)
-    futures = {pool.submit(_run_in_worker, job.config, job.run_dir, job.hooks): (i, job)
-               for i, job in pending}
-    try:
-        remaining = set(futures)
-        while remaining:
-            done, remaining = wait(remaining, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
-            if not done:
-                yield None
-            for future in done:
-                i, job = futures[future]
-                yield i, _local_result(future, job)
-    finally:
-        # On an interrupt the workers got SIGINT too: train() checkpoints and returns; let
-        # them finish that, and start nothing new.
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-_running = False
-"""In a local worker: whether it is inside a run (see `_handle_interrupts_in_worker`)."""
-
-
-def _run_in_worker(config: RunConfig, run_dir: Path, hooks: tuple) -> Outcome:
-    global _running
-    _running = True
-    try:
-        return run_one(config, run_dir, hooks)
-    finally:
-        _running = False
-
-
-def _handle_interrupts_in_worker() -> None:
-    """Ctrl-C reaches every worker: a running one gets KeyboardInterrupt (train() then
-    checkpoints), an idle one just exits (instead of printing a traceback)."""
-    import signal
-
-    def interrupt(signum, frame):
-        if _running:
-            raise KeyboardInterrupt
-        raise SystemExit(130)
-
-    signal.signal(signal.SIGINT, interrupt)
-
-
-def _local_result(future, job: Job) -> Outcome:
-    try:
-        return future.result()
-    except BaseException as exc:  # noqa: BLE001 (a worker that died, e.g. BrokenProcessPool)
-        return Outcome(str(job.run_dir), "failed", reason=f"worker died: {one_line(exc)}")

@@ -1,0 +1,75 @@
+"""The local backend of `run_sweep`: `run_one` in a pool of spawned processes on this machine."""
+
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Iterator
+
+from chaos_mj.experiments.sweep.runner import (
+    POLL_SECONDS,
+    Job,
+    Outcome,
+    one_line,
+    run_one,
+    worker_hooks,
+)
+from chaos_mj.training import (
+    RunConfig,
+)
+
+
+def _run_local(pending: list[tuple[int, Job]], workers: int) -> Iterator:
+    """Jobs in a pool of spawned processes (spawn: no fork of a driver that holds threads)."""
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)),
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_handle_interrupts_in_worker)
+    futures = {pool.submit(_run_in_worker, job.config, job.run_dir, worker_hooks(job)): (i, job)
+               for i, job in pending}
+    try:
+        remaining = set(futures)
+        while remaining:
+            done, remaining = wait(remaining, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
+            if not done:
+                yield None
+            for future in done:
+                i, job = futures[future]
+                yield i, _local_result(future, job)
+    finally:
+        # On an interrupt the workers got SIGINT too: train() checkpoints and returns; let
+        # them finish that, and start nothing new.
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+_running = False
+"""In a local worker: whether it is inside a run (see `_handle_interrupts_in_worker`)."""
+
+
+def _run_in_worker(config: RunConfig, run_dir: Path, hooks: tuple) -> Outcome:
+    global _running
+    _running = True
+    try:
+        return run_one(config, run_dir, hooks)
+    finally:
+        _running = False
+
+
+def _handle_interrupts_in_worker() -> None:
+    """Ctrl-C reaches every worker: a running one gets KeyboardInterrupt (train() then
+    checkpoints), an idle one just exits (instead of printing a traceback)."""
+    import signal
+
+    def interrupt(signum, frame):
+        if _running:
+            raise KeyboardInterrupt
+        raise SystemExit(130)
+
+    signal.signal(signal.SIGINT, interrupt)
+
+
+def _local_result(future, job: Job) -> Outcome:
+    try:
+        return future.result()
+    except BaseException as exc:  # noqa: BLE001 (a worker that died, e.g. BrokenProcessPool)
+        return Outcome(str(job.run_dir), "failed", reason=f"worker died: {one_line(exc)}")
