@@ -56,7 +56,7 @@ def main() -> None:
     env_us = min(r[0] for r in runs) * 1e6
     learner_us = min(r[1] for r in runs) * 1e6
     print(f"env.step        {env_us:7.1f} us")
-    print(f"learner step    {learner_us:7.1f} us  (observation vector + agent.observe)")
+    print(f"learner step    {learner_us:7.1f} us  (flat observation, agent.observe, the episode loop's statistics)")
     print(f"ratio           {learner_us / env_us:7.2f}x  (target <= 0.3x)")
     per_step = (env_us + learner_us) * 1e-6
     print(f"steps/s         {1 / per_step:7.0f}  (env + learner, one core)")
