@@ -10,14 +10,14 @@ from xml.etree import ElementTree
 import mujoco as mj
 import numpy as np
 from dm_control import mujoco
+from dm_control.mujoco import wrapper
 
-from chaos_mj import assets
+from chaos_mj.tasks import contract, variants
 from chaos_mj.tasks.base import Layout
+from chaos_mj.tasks.contract import FLOOR_GROUP, GOAL_GROUP, OBSTACLE_GROUP  # noqa: F401
 from chaos_mj.tasks.errors import TaskError
 
-GOAL_GROUP = 4
-OBSTACLE_GROUP = 5
-CONTACT_TOLERANCE = 1e-3  # metres of gap still counted as touching the obstacle
+CONTACT_TOLERANCE = 1e-3  # metres of gap still counted as touching the obstacle (disc test)
 
 
 def heading_of(root_qpos) -> float:
@@ -35,6 +35,10 @@ def site_position(root_qpos, local_pos, out: np.ndarray) -> np.ndarray:
 
 class Physics(mujoco.Physics):
     """Physics with named accessors for the reach-avoid arena and its robot.
+
+    `load_physics` sets ``drive`` (the contract's drive groups), ``contact_test``,
+    ``home_height`` (root height resting on a floor at z = 0), ``sensor_height`` and
+    ``model_files`` ({absolute path: sha256} of every file the model was built from).
 
     The robot's pose is read from its free joint's qpos, which is current after every
     step (xpos and friends lag one substep behind without dm_control's legacy stepping).
@@ -78,7 +82,11 @@ class Physics(mujoco.Physics):
         return site_position(self._root(), self.model.site_pos[self._ids()["sensor"]], out)
 
     def robot_radius(self) -> float:
-        return float(self.model.geom_size[self._ids()["chassis"], 0])
+        """Footprint radius of geom 'chassis' (any geom type; contract.footprint_radius)."""
+        ids = self._ids()
+        if "radius" not in ids:
+            ids["radius"] = contract.footprint_radius(self.model.ptr, ids["chassis"])
+        return ids["radius"]
 
     def goal_xy(self) -> np.ndarray:
         return self.data.mocap_pos[self._ids()["goal_mocap"], :2].copy()
@@ -103,22 +111,82 @@ class Physics(mujoco.Physics):
 
     def top_speed(self) -> float:
         """Ground speed (m/s) at a full command: the drive actuators' top wheel speed times
-        their wheels' radius (the largest geom radius on each wheel joint's body)."""
+        their wheels' radius (the largest geom radius on each wheel joint's body); the
+        slowest wheel's."""
         speeds = []
-        for name in ("left", "right"):
-            actuator = self.model.name2id(name, "actuator")
+        for actuator in self.drive.left + self.drive.right:
             wheel_body = self.model.jnt_bodyid[self.model.actuator_trnid[actuator, 0]]
             radius = max(self.model.geom_size[g, 0] for g in range(self.model.ngeom)
                          if self.model.geom_bodyid[g] == wheel_body)
             speeds.append(float(np.max(np.abs(self.model.actuator_ctrlrange[actuator]))) * radius)
         return min(speeds)
 
-    def obstacle_contact(self) -> bool:
-        """Whether the robot touches the obstacle: their discs meet (within 1 mm).
+    def wheel_joints(self) -> list[int]:
+        """The hinge joints the drive actuators turn, left group first."""
+        return [int(self.model.actuator_trnid[a, 0]) for a in self.drive.left + self.drive.right]
 
-        Both are upright cylinders and the chassis is the robot's outermost geom (robot
-        contract), so this is MuJoCo's contact condition without scanning the contact list.
+    def track_width(self) -> float:
+        """Distance across the robot between the left and the right wheels' mean positions."""
+        y = self.model.body_pos[self.model.jnt_bodyid[self.wheel_joints()], 1]
+        n = len(self.drive.left)
+        return float(np.mean(y[:n]) - np.mean(y[n:]))
+
+    def tilt(self) -> float:
+        """Angle (radians) between the robot's z axis and the vertical: roll and pitch."""
+        _, _, _, w, x, y, z = self._root()
+        return math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x * x + y * y))))
+
+    def robot_contacts(self, other_mask: np.ndarray) -> int:
+        """Active contacts (MuJoCo's, at the latest substep, penetration or within margin)
+        between a robot geom and a geom with ``other_mask[geom]``."""
+        ncon = self.data.ncon
+        if ncon == 0:
+            return 0
+        pairs = self.data.contact.geom[:ncon]
+        robot = self._robot_geom_mask()
+        hits = (robot[pairs[:, 0]] & other_mask[pairs[:, 1]]) | (robot[pairs[:, 1]] & other_mask[pairs[:, 0]])
+        return int(np.count_nonzero(hits))
+
+    def _robot_geom_mask(self) -> np.ndarray:
+        ids = self._ids()
+        if "robot_geoms" not in ids:
+            m = self.model.ptr
+            ids["robot_geoms"] = np.array([contract.in_subtree(m, g, ids["robot"])
+                                           for g in range(m.ngeom)])
+            ids["obstacle_geoms"] = (m.geom_group == OBSTACLE_GROUP) & ~ids["robot_geoms"]
+            ids["scene_geoms"] = ~ids["robot_geoms"] & ((m.geom_contype | m.geom_conaffinity) > 0)
+        return ids["robot_geoms"]
+
+    def obstacle_geom_mask(self) -> np.ndarray:
+        self._robot_geom_mask()
+        return self._ids()["obstacle_geoms"]
+
+    def scene_geom_mask(self) -> np.ndarray:
+        """Collidable geoms that are not the robot's (floor, terrain, walls, obstacles)."""
+        self._robot_geom_mask()
+        return self._ids()["scene_geoms"]
+
+    def surface_height(self, x: float, y: float) -> float:
+        """Height of the terrain (geom group 0: floor, ramps, plateaus) at (x, y): a
+        downward ray from 50 m up."""
+        group = np.zeros(mj.mjNGROUP, np.uint8)
+        group[FLOOR_GROUP] = 1
+        geom = np.zeros(1, np.int32)
+        d = mj.mj_ray(self.model.ptr, self.data.ptr, np.array([x, y, 50.0]),
+                      np.array([0.0, 0.0, -1.0]), group, 1, -1, geom)
+        return 50.0 - d if d >= 0 else 0.0
+
+    def obstacle_contact(self) -> bool:
+        """Whether the robot touches an obstacle.
+
+        ``contact_test`` "disc" (the paper's arena: one upright cylinder obstacle, an upright
+        cylinder chassis that is the robot's footprint, a flat floor): their discs meet
+        within 1 mm, MuJoCo's contact condition without scanning the contact list.
+        "contacts": MuJoCo's own contacts between any robot geom and any geom of the
+        obstacle group (extra, low, overhead and terrain-mounted obstacles all count).
         """
+        if self.contact_test == "contacts":
+            return self.robot_contacts(self.obstacle_geom_mask()) > 0
         reach = self.robot_radius() + self.obstacle_radius() + CONTACT_TOLERANCE
         return self._distance_to_mocap(self._ids()["obstacle_mocap"]) <= reach
 
@@ -137,57 +205,77 @@ class Physics(mujoco.Physics):
             self.data.mocap_pos[ids["goal_mocap"], :2] = goal_xy
 
 
-def load_physics(config) -> Physics:
-    """The arena with the configured robot, goal and obstacle sizes compiled in.
-
-    Sizes are written into the scene's MJCF before compiling: the compiled bounding volumes
-    (used by collision and ray casting) would not follow a size changed in a compiled model.
-    """
-    robot = assets.DEFAULT_ROBOT_XML if config.robot_xml is None else Path(config.robot_xml)
-    if not robot.is_file():
-        raise TaskError(f"robot_xml {config.robot_xml!r} is not a file")
-    scene = ElementTree.fromstring(assets.SCENE_XML.read_text())
-    scene.find("include").set("file", robot.name)
-    sizes = {"goal": config.goal_radius, "obstacle": config.obstacle_radius}
-    for geom in scene.iter("geom"):
-        if geom.get("name") in sizes:
-            half_height = geom.get("size").split()[1]
-            geom.set("size", f"{sizes[geom.get('name')]!r} {half_height}")
+def compose(robot_file: Path, scene_file: Path) -> "mj.MjSpec":
+    """The scene with its robot slot (its one ``<include>``) pointed at ``robot_file``, as an
+    MjSpec. Mesh and texture paths resolve relative to the file naming them."""
     try:
-        physics = Physics.from_xml_string(ElementTree.tostring(scene, encoding="unicode"),
-                                          assets={robot.name: robot.read_bytes()})
+        root = ElementTree.parse(scene_file).getroot()
+    except (ElementTree.ParseError, OSError) as exc:
+        raise TaskError(f"cannot read scene {scene_file}: {exc}") from None
+    slots = list(root.iter("include"))
+    if len(slots) != 1:
+        raise TaskError(f"scene {scene_file} breaks the scene contract: it needs exactly one "
+                        f"<include> (the robot slot), it has {len(slots)}")
+    slots[0].set("file", str(robot_file))
+    spec = mj.MjSpec.from_string(ElementTree.tostring(root, encoding="unicode"))
+    spec.modelfiledir = str(scene_file.parent) + "/"
+    return spec
+
+
+def model_files(spec, robot_file: Path, scene_file: Path) -> list[Path]:
+    """Every file the model is built from: scene, robot, and the meshes, textures and
+    heightfields they name (resolved next to the robot file, else next to the scene)."""
+    files = [scene_file, robot_file]
+    for item in list(spec.meshes) + list(spec.textures) + list(spec.hfields):
+        name = getattr(item, "file", "")
+        if name:
+            near_robot = robot_file.parent / spec.meshdir / name
+            files.append(near_robot if near_robot.is_file() else scene_file.parent / name)
+    return files
+
+
+def load_physics(config) -> Physics:
+    """The scene with the configured robot and goal/obstacle sizes compiled in, the robot and
+    scene contracts checked (tasks.contract).
+
+    Sizes are set in the MjSpec before compiling: the compiled bounding volumes (used by
+    collision and ray casting) would not follow a size changed in a compiled model.
+    """
+    robot_file, scene_file = config.robot_path(), config.scene_path()
+    try:
+        spec = compose(robot_file, scene_file)
+        sizes = {"goal": config.goal_radius, "obstacle": config.obstacle_radius}
+        for geom in spec.geoms:
+            if geom.name in sizes:
+                geom.size[0] = sizes[geom.name]
+        files = model_files(spec, robot_file, scene_file)
+        default = variants.is_default(robot_file, scene_file)
+        added = [] if default else contract.add_missing_cameras(spec)
+        model = spec.compile()
+    except TaskError:
+        raise
     except Exception as exc:  # MuJoCo's XML errors: several lines, the last names the line
         lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
         raise TaskError("cannot load the reach_avoid model: "
                         + ("; ".join(lines) if lines else type(exc).__name__)) from None
-    _check_robot_contract(physics)
+    drive = contract.check_robot(model, robot_file)
+    robot = mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, "robot")
+    contract.check_scene(model, scene_file, robot)
+    physics = Physics.from_model(wrapper.MjModel(model))
+    physics.drive = drive
+    physics.default_variant = default
+    physics.cameras_added = tuple(added)
+    physics.model_files = variants.digests(files)
+    physics.contact_test = config.contact_test or ("disc" if default else "contacts")
+    key = mj.mj_name2id(model, mj.mjtObj.mjOBJ_KEY, "home")
+    adr = model.jnt_qposadr[mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, "root")]
+    physics.home_qpos = (model.key_qpos[key] if key >= 0 else model.qpos0).copy()
+    physics.home_height = float(physics.home_qpos[adr + 2])
+    site = mj.mj_name2id(model, mj.mjtObj.mjOBJ_SITE, "sensor")
+    physics.sensor_height = physics.home_height + float(model.site_pos[site, 2])
+    goal, obstacle = (mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, n) for n in ("goal", "obstacle"))
+    physics.column_top = float(min(model.geom_pos[g, 2] + model.geom_size[g, 1]
+                                   for g in (goal, obstacle)))
+    contract.check_sensor_height(physics.sensor_height, physics.column_top,
+                                 config.elevations(), config.sensor_range, robot_file)
     return physics
-
-
-def _check_robot_contract(physics: Physics) -> None:
-    model = physics.model
-    wanted = [("robot", "body"), ("root", "joint"), ("chassis", "geom"), ("sensor", "site"),
-              ("left", "actuator"), ("right", "actuator")]
-    missing = [f"{kind} '{name}'" for name, kind in wanted
-               if mj.mj_name2id(model.ptr, getattr(mj.mjtObj, f"mjOBJ_{kind.upper()}"), name) < 0]
-    if missing:
-        raise TaskError("robot model breaks the robot contract (assets/two_wheeled.xml): "
-                        f"missing {', '.join(missing)}")
-    if model.jnt_type[model.name2id("root", "joint")] != 0:  # mjJNT_FREE
-        raise TaskError("robot model breaks the robot contract: joint 'root' must be a free joint")
-    robot = model.name2id("robot", "body")
-    if model.site_bodyid[model.name2id("sensor", "site")] != robot:
-        raise TaskError("robot model breaks the robot contract: site 'sensor' must be on body 'robot'")
-    for geom in range(model.ngeom):
-        if model.geom_group[geom] in (GOAL_GROUP, OBSTACLE_GROUP) and _in_subtree(model, geom, robot):
-            raise TaskError(f"robot geom {model.id2name(geom, 'geom')!r} is in geom group "
-                            f"{model.geom_group[geom]}, which is reserved for goal/obstacle")
-
-
-def _in_subtree(model, geom: int, root_body: int) -> bool:
-    body = model.geom_bodyid[geom]
-    while body > 0:
-        if body == root_body:
-            return True
-        body = model.body_parentid[body]
-    return False

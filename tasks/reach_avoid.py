@@ -19,6 +19,7 @@ import collections
 import dataclasses
 import math
 
+import mujoco as mj
 import numpy as np
 from dm_control.rl import control
 from dm_control.utils import containers
@@ -29,6 +30,7 @@ from chaos_mj.tasks.arena import (  # noqa: F401 (Physics & co. are part of this
     CONTACT_TOLERANCE, GOAL_GROUP, OBSTACLE_GROUP, Physics, heading_of, load_physics,
     site_position,
 )
+from chaos_mj.tasks import placement, variants
 from chaos_mj.tasks.errors import TaskError
 from chaos_mj.tasks.vision import OmniVision
 
@@ -69,9 +71,30 @@ class ReachAvoidConfig:
     """Distance at which a cell's closeness falls to 0 (longer than the field's diagonal)."""
     spawn_clearance: float = 0.2
     """Extra free distance between robot, goal, obstacle and walls when placing them."""
+    robot: str = "two_wheeled"
+    """A shipped robot (``chaos-mj variants``: assets/robots/<name>/) or the path of a robot
+    MJCF (or its folder) keeping the robot contract (docs/variants.md)."""
+    scene: str = "arena"
+    """A shipped scene (assets/scenes/<name>.xml) or the path of a scene MJCF keeping the
+    scene contract (docs/variants.md). "arena" is the paper's flat field."""
     robot_xml: str | None = None
-    """Path to a robot MJCF keeping the robot contract (assets/two_wheeled.xml); None for the
-    default two-wheeled robot."""
+    """Older name of ``robot`` for a path (kept so earlier runs load); None: use ``robot``."""
+    sensor_elevations: tuple[float, ...] = (0.0,)
+    """Elevation (degrees, up positive) of each ring of rays per sensor, in the sensor's
+    frame; the observation is len(sensor_elevations) x n_cells per sensor, ring-major."""
+    sensor_frame: str | None = None
+    """"heading": rays turn with the robot's heading only (horizontal rings; the paper's
+    sensor, exact for the flat arena); "site": rays are cast in the sensor site's full 3-D
+    frame, so a pitched or rolled robot sees in its own frame. None: "heading" for the
+    default robot in the default scene, "site" for every other variant."""
+    contact_test: str | None = None
+    """"disc": the exact disc condition of the paper's arena (one upright cylinder obstacle,
+    cylinder chassis); "contacts": MuJoCo's contacts between any robot geom and any
+    obstacle-group geom. None: "disc" for the default robot and scene, else "contacts"."""
+    tip_angle: float = 45.0
+    """Tilt (degrees between the robot's z axis and the vertical: roll and pitch together)
+    beyond which a variant's robot has tipped over: the episode ends (discount 0) and its
+    ``tipped`` column is 1. The flat default arena has no such column."""
 
     @classmethod
     def from_options(cls, **options) -> "ReachAvoidConfig":
@@ -118,6 +141,22 @@ class ReachAvoidConfig:
         if self.robot_xml is not None and not isinstance(self.robot_xml, str):
             raise TaskError(f"reach_avoid option robot_xml must be a path (a string), "
                             f"got {self.robot_xml!r}")
+        try:
+            rings = tuple(float(v) for v in self.sensor_elevations)
+        except (TypeError, ValueError):
+            rings = ()
+        if not rings or len(rings) > 9 or not all(-89 <= v <= 89 for v in rings):
+            raise TaskError("reach_avoid option sensor_elevations must be 1 to 9 angles in "
+                            f"degrees within [-89, 89], got {self.sensor_elevations!r}")
+        object.__setattr__(self, "sensor_elevations", rings)
+        for name, allowed in (("sensor_frame", ("heading", "site")),
+                              ("contact_test", ("disc", "contacts"))):
+            if getattr(self, name) not in (None, *allowed):
+                raise TaskError(f"reach_avoid option {name} must be one of "
+                                f"{', '.join(allowed)}, got {getattr(self, name)!r}")
+        number("tip_angle", positive=True)
+        self.robot_path()
+        self.scene_path()
         if self.reach_distance is not None:
             number("reach_distance", positive=True)
         try:
@@ -131,6 +170,17 @@ class ReachAvoidConfig:
                             f"field (|x|, |y| <= {limit:g})")
         if self.obstacle_radius >= FIELD_HALF_SIZE / 2:
             raise TaskError(f"obstacle_radius {self.obstacle_radius!r} leaves no room in the field")
+
+
+    def robot_path(self):
+        """The robot MJCF, absolute (robot_xml wins when given)."""
+        return variants.resolve_robot(self.robot_xml if self.robot_xml is not None else self.robot)
+
+    def scene_path(self):
+        return variants.resolve_scene(self.scene)
+
+    def elevations(self) -> tuple[float, ...]:
+        return tuple(self.sensor_elevations)
 
 
 class ReachAvoid(ChaosTask):
@@ -151,6 +201,14 @@ class ReachAvoid(ChaosTask):
         self._vision: OmniVision | None = None
         self._reached = False
         self._contact = False
+        self._tipped = False
+        robot, scene = config.robot_path(), config.scene_path()
+        self.paper_arena = variants.is_default(robot, scene)
+        """The default robot in the default scene: the paper's exact, flat, 2-D path."""
+        self.sensor_frame = config.sensor_frame or ("heading" if self.paper_arena else "site")
+        if not self.paper_arena:  # a variant can tip over: one more metrics column
+            self.EPISODE_FACTS = ReachAvoid.EPISODE_FACTS + (
+                Fact("tipped", counted=False, label="tipped over"),)
 
     # Set-up that needs the model and data, done once per physics: the per-step code below
     # then reads raw MuJoCo arrays, because it runs on every control step of every episode.
@@ -160,11 +218,19 @@ class ReachAvoid(ChaosTask):
         self._vision = OmniVision(
             model.ptr, body_exclude=ids["robot"],
             geom_groups=(GOAL_GROUP, OBSTACLE_GROUP), n_cells=self.config.n_cells,
-            rays_per_cell=self.config.rays_per_cell, sensor_range=self.config.sensor_range)
-        self._actuators = [model.name2id("left", "actuator"), model.name2id("right", "actuator")]
+            rays_per_cell=self.config.rays_per_cell, sensor_range=self.config.sensor_range,
+            elevations_deg=self.config.elevations())
+        # The drive groups (robot contract): every left* actuator takes the left command.
+        self._actuators = list(physics.drive.left + physics.drive.right)
+        self._n_left = len(physics.drive.left)
         low, high = model.actuator_ctrlrange[self._actuators].T
         self._ctrl_mid = ((low + high) / 2).tolist()
         self._ctrl_gain = ((high - low) / (2 * ACTION_LIMIT)).tolist()
+        self._tip_cos = math.cos(math.radians(self.config.tip_angle))
+        self._sensor_quat = model.ptr.site_quat[ids["sensor"]]
+        self._quat = np.zeros(4)
+        self._xmat = np.zeros(9)
+        self._physics = physics
         robot_radius = physics.robot_radius()
         self._reach = (self.config.reach_distance if self.config.reach_distance is not None
                        else self.config.goal_radius + robot_radius)
@@ -200,19 +266,36 @@ class ReachAvoid(ChaosTask):
 
     def initialize_episode(self, physics: Physics) -> None:
         self._ensure_bound(physics)
-        layout = self.fixed_layout if self.fixed_layout is not None else self.sample_layout(physics)
-        physics.set_layout(layout, goal_xy=self.config.goal_position)
+        if self.paper_arena:
+            layout = (self.fixed_layout if self.fixed_layout is not None
+                      else self.sample_layout(physics))
+            physics.set_layout(layout, goal_xy=self.config.goal_position)
+        else:
+            layout = self._place_on_terrain(physics)
         self.last_layout = layout
         self._reached = False
         self._contact = False
+        self._tipped = False
         super().initialize_episode(physics)
+
+    def _place_on_terrain(self, physics: Physics) -> Layout:
+        """A layout lifted onto the terrain whose robot touches no scene geom (MuJoCo's
+        contacts after mj_forward); a fixed layout is placed as it is."""
+        if self.fixed_layout is not None:
+            placement.place(physics, self.fixed_layout, self.config.goal_position)
+            return self.fixed_layout
+        for _ in range(1000):
+            layout = self.sample_layout(physics)
+            if placement.place(physics, layout, self.config.goal_position):
+                return layout
+        raise TaskError("could not place the robot free of the scene's geoms in 1000 tries")
 
     def action_spec(self, physics):
         return specs.BoundedArray(shape=(2,), dtype=np.float64, minimum=[-ACTION_LIMIT] * 2,
                                   maximum=[ACTION_LIMIT] * 2, name="wheel_commands")
 
     def observation_spec(self, physics):
-        n = self.config.n_cells
+        n = self.config.n_cells * len(self.config.elevations())  # ring-major
         return collections.OrderedDict(
             goal=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="goal"),
             obstacle=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="obstacle"))
@@ -231,8 +314,13 @@ class ReachAvoid(ChaosTask):
         left = min(max(left, -ACTION_LIMIT), ACTION_LIMIT)
         right = min(max(right, -ACTION_LIMIT), ACTION_LIMIT)
         ctrl = physics.data.ctrl
-        ctrl[self._actuators[0]] = self._ctrl_mid[0] + self._ctrl_gain[0] * left
-        ctrl[self._actuators[1]] = self._ctrl_mid[1] + self._ctrl_gain[1] * right
+        if len(self._actuators) == 2:
+            ctrl[self._actuators[0]] = self._ctrl_mid[0] + self._ctrl_gain[0] * left
+            ctrl[self._actuators[1]] = self._ctrl_mid[1] + self._ctrl_gain[1] * right
+            return
+        for i, actuator in enumerate(self._actuators):
+            command = left if i < self._n_left else right
+            ctrl[actuator] = self._ctrl_mid[i] + self._ctrl_gain[i] * command
 
     def after_step(self, physics: Physics) -> None:
         self._ensure_bound(physics)
@@ -240,15 +328,29 @@ class ReachAvoid(ChaosTask):
         goal, obstacle = self._goal_pos, self._obstacle_pos
         # Same conditions as Physics.goal_distance() / obstacle_contact(), inlined.
         self._reached = math.hypot(x - goal[0], y - goal[1]) <= self._reach
-        self._contact = math.hypot(x - obstacle[0], y - obstacle[1]) <= self._contact_reach
+        if self.paper_arena and self._physics.contact_test == "disc":
+            self._contact = math.hypot(x - obstacle[0], y - obstacle[1]) <= self._contact_reach
+            return
+        self._contact = self._physics.obstacle_contact()
+        if not self.paper_arena:
+            qx, qy = self._root_qpos[4], self._root_qpos[5]
+            self._tipped = 1.0 - 2.0 * (qx * qx + qy * qy) < self._tip_cos  # cos(tilt)
 
     @property
     def reached_goal(self) -> bool:
         return self._reached
 
-    def step_facts(self) -> tuple[bool, bool]:
-        """(reached, touching the obstacle) after the latest step: EPISODE_FACTS' values."""
-        return self._reached, self._contact
+    def step_facts(self) -> tuple:
+        """(reached, touching an obstacle[, tipped over]) after the latest step:
+        EPISODE_FACTS' values."""
+        if self.paper_arena:
+            return self._reached, self._contact
+        return self._reached, self._contact, self._tipped
+
+    @property
+    def model_files(self) -> dict:
+        """{absolute path: sha256} of every model file (a run records them)."""
+        return dict(self._physics.model_files) if self._vision is not None else {}
 
     @property
     def time_limit_steps(self) -> int:
@@ -295,7 +397,12 @@ class ReachAvoid(ChaosTask):
     def get_observation(self, physics: Physics):
         root = self._root_qpos
         origin = site_position(root, self._sensor_offset, self._sensor_origin)
-        cells = self._vision.read(self._bound[1], origin, heading_of(root))
+        if self.sensor_frame == "heading":
+            cells = self._vision.read(self._bound[1], origin, heading_of(root))
+        else:  # the site's frame: the root's rotation times the site's own
+            mj.mju_mulQuat(self._quat, root[3:7], self._sensor_quat)
+            mj.mju_quat2Mat(self._xmat, self._quat)
+            cells = self._vision.read_frame(self._bound[1], origin, self._xmat)
         return collections.OrderedDict(goal=cells[0], obstacle=cells[1])
 
     def get_reward(self, physics: Physics) -> float:
@@ -304,7 +411,7 @@ class ReachAvoid(ChaosTask):
         return self.config.obstacle_penalty if self._contact else 0.0
 
     def get_termination(self, physics: Physics):
-        return 0.0 if self._reached else None
+        return 0.0 if (self._reached or self._tipped) else None
 
 
 def environment(task_class=None, random=None, environment_kwargs=None,

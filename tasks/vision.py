@@ -10,6 +10,13 @@ rays spread evenly across its window (so neighbouring rays, across cell borders 
 where ``d`` is the distance to the first geom of the sensor's geom group. The group mask
 makes one sensor see only the goal and the other only the obstacle: walls, floor, the
 robot itself and the other object are invisible to it.
+
+Extra *rings* (``elevations_deg``, e.g. (0, 15, -15)) repeat the fan tilted up or down by
+that angle; a sensor's cells are then ring-major, ring 0 first. ``read`` turns the fan
+with the robot's heading only (the rings keep their elevation above the horizontal: the
+paper's sensor); ``read_frame`` casts it in a full 3-D frame (the sensor site's), so a
+pitched or rolled robot sees in its own frame. With one ring at 0 degrees, ``read`` casts
+exactly the paper's horizontal rays.
 """
 
 from __future__ import annotations
@@ -26,19 +33,27 @@ class OmniVision:
 
     def __init__(self, model: mujoco.MjModel, body_exclude: int,
                  geom_groups: tuple[int, ...], n_cells: int = 72, rays_per_cell: int = 3,
-                 sensor_range: float = 30.0):
+                 sensor_range: float = 30.0, elevations_deg: tuple[float, ...] = (0.0,)):
         self._model = model
         self._body_exclude = body_exclude
         self.n_cells = n_cells
         self.rays_per_cell = rays_per_cell
         self.sensor_range = float(sensor_range)
-        self.n_rays = n_cells * rays_per_cell
+        self.n_rings = len(elevations_deg)
+        self.n_rays = self.n_rings * n_cells * rays_per_cell
 
         cell_width = 2 * np.pi / n_cells
         offsets = (np.arange(rays_per_cell) - (rays_per_cell - 1) / 2) * cell_width / rays_per_cell
         angles = (np.arange(n_cells)[:, None] * cell_width + offsets[None, :]).ravel()
-        # Ray directions in the robot's frame, as rows (cos a, sin a).
-        self._local = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        # Ray directions in the sensor's frame, as rows (cos e cos a, cos e sin a, sin e), one
+        # block of rows per ring (at e = 0 exactly the horizontal (cos a, sin a, 0)).
+        rings = []
+        for elevation in elevations_deg:
+            e = math.radians(elevation)
+            ce, se = (1.0, 0.0) if elevation == 0 else (math.cos(e), math.sin(e))
+            rings.append(np.stack([ce * np.cos(angles), ce * np.sin(angles),
+                                   np.full_like(angles, se)], axis=1))
+        self._local = np.concatenate(rings)
 
         self._masks = []
         for group in geom_groups:
@@ -60,12 +75,21 @@ class OmniVision:
 
         ``origin`` is the sensor's world position and ``yaw`` the robot's heading.
         """
-        vec = self.ray_directions(yaw).reshape(-1)
+        self.ray_directions(yaw)
+        return self._cells(data, origin)
+
+    def read_frame(self, data: mujoco.MjData, origin: np.ndarray, xmat: np.ndarray) -> np.ndarray:
+        """As `read`, with the fan in the frame of the 3 x 3 rotation ``xmat`` (row-major)."""
+        _frame_rays(self._local, xmat.reshape(3, 3), self._vec)
+        return self._cells(data, origin)
+
+    def _cells(self, data, origin) -> np.ndarray:
+        vec = self._vec.reshape(-1)
         dist = self._dist
         for row, mask in zip(dist, self._masks):
             mujoco.mj_multiRay(self._model, data, origin, vec, mask, 1, self._body_exclude,
                                self._geomid, row, None, self.n_rays, self.sensor_range)
-        cells = np.empty((len(self._masks), self.n_cells))
+        cells = np.empty((len(self._masks), self.n_rings * self.n_cells))
         _cells_from_distances(dist, self.sensor_range, self.rays_per_cell, cells)
         return cells
 
@@ -74,12 +98,21 @@ class OmniVision:
 # which would be most of the task's overhead over the bare MuJoCo work.
 @numba.njit(cache=True)
 def _rotate_rays(local, c, s, vec):
-    """vec[r] = (c x - s y, s x + c y, 0) for each local direction (x, y) = local[r]."""
+    """vec[r] = (c x - s y, s x + c y, z) for each local direction (x, y, z) = local[r]."""
     for r in range(local.shape[0]):
         x, y = local[r, 0], local[r, 1]
         vec[r, 0] = c * x - s * y
         vec[r, 1] = s * x + c * y
-        vec[r, 2] = 0.0
+        vec[r, 2] = local[r, 2]
+
+
+@numba.njit(cache=True)
+def _frame_rays(local, mat, vec):
+    """vec[r] = mat @ local[r]."""
+    for r in range(local.shape[0]):
+        x, y, z = local[r, 0], local[r, 1], local[r, 2]
+        for i in range(3):
+            vec[r, i] = mat[i, 0] * x + mat[i, 1] * y + mat[i, 2] * z
 
 
 @numba.njit(cache=True)
