@@ -82,10 +82,11 @@ class Physics(mujoco.Physics):
         return site_position(self._root(), self.model.site_pos[self._ids()["sensor"]], out)
 
     def robot_radius(self) -> float:
-        """Footprint radius of geom 'chassis' (any geom type; contract.footprint_radius)."""
+        """Radius of the disc the robot covers: the footprint of its collision geoms, any
+        geom type (contract.robot_footprint); the chassis's radius for the default robot."""
         ids = self._ids()
         if "radius" not in ids:
-            ids["radius"] = contract.footprint_radius(self.model.ptr, ids["chassis"])
+            ids["radius"] = contract.robot_footprint(self.model.ptr, ids["robot"])
         return ids["radius"]
 
     def goal_xy(self) -> np.ndarray:

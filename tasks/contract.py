@@ -96,11 +96,34 @@ def in_subtree(model, geom: int, root_body: int) -> bool:
     return False
 
 
-def footprint_radius(model, geom: int) -> float:
-    """Largest horizontal distance from the robot body's z axis to a point of ``geom`` (on
-    the robot body), for any geom type: the radius of the disc the robot covers."""
+def robot_footprint(model, robot: int) -> float:
+    """Radius of the disc the robot covers: the largest footprint radius (below) of its
+    collision geoms, those of its wheel bodies placed by their bodies' offsets."""
+    radius = 0.0
+    for geom in range(model.ngeom):
+        if not (model.geom_contype[geom] or model.geom_conaffinity[geom]):
+            continue
+        if not in_subtree(model, geom, robot):
+            continue
+        pos, quat = model.geom_pos[geom].copy(), model.geom_quat[geom].copy()
+        body = model.geom_bodyid[geom]
+        while body != robot:  # into the robot body's frame
+            rotated, combined = np.empty(3), np.empty(4)
+            mj.mju_rotVecQuat(rotated, pos, model.body_quat[body])
+            pos = rotated + model.body_pos[body]
+            mj.mju_mulQuat(combined, model.body_quat[body], quat)
+            quat, body = combined, model.body_parentid[body]
+        radius = max(radius, footprint_radius(model, geom, pos, quat))
+    return radius
+
+
+def footprint_radius(model, geom: int, pos=None, quat=None) -> float:
+    """Largest horizontal distance from the robot body's z axis to a point of ``geom``
+    (placed at ``pos``, ``quat`` in the robot body's frame; default its own), for any geom
+    type."""
     kind, size = int(model.geom_type[geom]), model.geom_size[geom]
-    pos, quat = model.geom_pos[geom], model.geom_quat[geom]
+    pos = model.geom_pos[geom] if pos is None else pos
+    quat = model.geom_quat[geom] if quat is None else quat
     axis = np.zeros(3)
     mj.mju_rotVecQuat(axis, np.array([0.0, 0.0, 1.0]), quat)
     centre = math.hypot(pos[0], pos[1])
@@ -119,7 +142,7 @@ def footprint_radius(model, geom: int) -> float:
     elif kind in (int(mj.mjtGeom.mjGEOM_BOX), int(mj.mjtGeom.mjGEOM_ELLIPSOID)):  # ellipsoid: its box
         local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size
     else:
-        raise TaskError(f"geom 'chassis' has type {mj.mjtGeom(kind).name}, whose footprint "
+        raise TaskError(f"robot geom #{geom} has type {mj.mjtGeom(kind).name}, whose footprint "
                         "the task cannot derive (use a box, cylinder, capsule, sphere, "
                         "ellipsoid or mesh)")
     points = np.empty_like(local)

@@ -33,8 +33,9 @@ def describe_robot(name: str) -> str:
 
 def describe_scene(name: str) -> str:
     text = (assets.SCENES_DIR / f"{name}.xml").read_text()
-    match = re.search(r"<!--\s*(.*)", text)
-    return match.group(1).strip() if match else ""
+    match = re.search(r"<!--(.*?)(\n\s*\n|-->)", text, re.S)
+    paragraph = " ".join(match.group(1).split()) if match else ""
+    return paragraph.split(". ")[0].rstrip(".") + "." if paragraph else ""
 
 
 def _resolve(value, kind: str, names, shipped) -> Path:

@@ -382,5 +382,5 @@ def test_broken_robot_files_give_one_clear_error(tmp_path):
     assert "\n" not in str(info.value)
     no_actuator = tmp_path / "no_left.xml"
     no_actuator.write_text(assets.DEFAULT_ROBOT_XML.read_text().replace('name="left"', 'name="l"'))
-    with pytest.raises(tasks.TaskError, match="missing actuator 'left'"):
+    with pytest.raises(tasks.TaskError, match=r"actuator 'l' is neither left\* nor right\*"):
         make_env(robot_xml=str(no_actuator))

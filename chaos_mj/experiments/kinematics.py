@@ -1,0 +1,63 @@
+"""Measured kinematics of a robot variant: straight-line speed and turn rate at full command.
+
+    python scripts/measure_kinematics.py [--robot NAME|PATH] [--scene NAME|PATH]
+
+The robot starts at rest at the origin of the (flat) scene facing +x, with the obstacle in
+a far corner. Straight: both commands +0.5 for 30 control steps (6 s); the speed is the
+distance covered over steps 5-30 divided by their time. Turn: left -0.5, right +0.5 for 20
+steps; the turn rate is the heading change over steps 5-20 (unwrapped) divided by their
+time. The first 5 steps (1 s) let the wheels reach the command. The robot READMEs quote
+these numbers; tests/test_models.py checks them within 10 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+import numpy as np
+
+from chaos_mj import tasks
+from chaos_mj.tasks.base import Layout
+
+
+def measure(robot: str = "two_wheeled", scene: str = "arena") -> dict:
+    """{"speed": m/s, "turn_rate": rad/s, "top_speed": m/s from the model}."""
+    env = tasks.load("reach_avoid", seed=0, robot=robot, scene=scene)
+    dt = env.control_timestep()
+    out = {"top_speed": env.physics.top_speed()}
+    for name, command, steps in (("speed", (0.5, 0.5), 30), ("turn_rate", (-0.5, 0.5), 20)):
+        env.task.fixed_layout = Layout((-8.0 if name == "speed" else 0.0, 0.0), 0.0, (8.5, -8.5))
+        env.reset()
+        poses = []
+        for _ in range(steps):
+            env.step(np.array(command))
+            poses.append(env.physics.robot_pose())
+        poses = np.array(poses[4:])
+        if name == "speed":
+            value = math.dist(poses[0, :2], poses[-1, :2])
+        else:
+            value = float(np.sum(np.diff(np.unwrap(poses[:, 2]))))
+        out[name] = value / ((len(poses) - 1) * dt)
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="two_wheeled")
+    parser.add_argument("--scene", default="arena")
+    args = parser.parse_args(argv)
+    try:
+        result = measure(args.robot, args.scene)
+    except tasks.TaskError as exc:
+        print(f"measure_kinematics: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"robot {args.robot}: straight-line speed {result['speed']:.3f} m/s "
+          f"(model's top speed {result['top_speed']:.3f} m/s), "
+          f"turn rate {result['turn_rate']:.3f} rad/s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
