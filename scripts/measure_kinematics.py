@@ -1,4 +1,4 @@
-"""How closely do the robot's wheels follow a command that changes every step? (`chaos_mj.experiments.kinematics`)."""
+"""Straight-line speed and turn rate of a robot variant (`chaos_mj.experiments.kinematics`)."""
 
 import sys
 

@@ -21,6 +21,9 @@ A chaos_mj task is a dm_control ``base.Task`` (``initialize_episode``, ``get_obs
     Geom groups a render must show besides MuJoCo's default 0-2 (e.g. sensor-only objects).
 ``RENDER_CAMERAS``
     The model's cameras a video shows by default, side by side (the first for one view).
+``model_files``
+    {absolute path: sha256} of every file the task's model was built from. A run records it
+    in config.json and refuses to resume or render once one of them has changed.
 
 Tasks whose episodes start from a *layout* of a flat arena (the reach-avoid family) also
 implement `ArenaTask`: the fixed-layout analysis (Lyapunov cases, trajectories) and chosen
@@ -74,6 +77,7 @@ class ChaosTask(base.Task):
     RENDER_GEOM_GROUPS: tuple[int, ...] = ()
     RENDER_CAMERAS: tuple[str, ...] = ()
     time_limit_steps: int = 1000
+    model_files: dict = {}
 
     def flat_observation(self, observation) -> np.ndarray:
         """The observation's arrays, in ``observation_spec()`` order, as one new vector."""

@@ -348,11 +348,6 @@ class ReachAvoid(ChaosTask):
         return self._reached, self._contact, self._tipped
 
     @property
-    def model_files(self) -> dict:
-        """{absolute path: sha256} of every model file (a run records them)."""
-        return dict(self._physics.model_files) if self._vision is not None else {}
-
-    @property
     def time_limit_steps(self) -> int:
         return self.config.time_limit_steps
 
@@ -421,6 +416,7 @@ def environment(task_class=None, random=None, environment_kwargs=None,
     config = ReachAvoidConfig.from_options(**options)
     physics = load_physics(config)
     task = (task_class or ReachAvoid)(config, random=random)
+    task.model_files = dict(physics.model_files)
     n_sub_steps = round(config.control_timestep / physics.timestep())
     if n_sub_steps < 1 or abs(n_sub_steps * physics.timestep() - config.control_timestep) > 1e-9:
         raise TaskError(f"control_timestep {config.control_timestep} must be a multiple of the "

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from chaos_mj.cli import _variant_flags
 from chaos_mj.errors import UserError
 
 NAME = "look"
@@ -19,6 +20,7 @@ def add_arguments(parser):
                         help="task name or MODULE:FUNCTION (default reach_avoid)")
     parser.add_argument("--task-option", dest="task_options", action="append", default=[],
                         metavar="NAME=VALUE", help="task option, e.g. obstacle_radius=2 (repeatable)")
+    _variant_flags.add(parser)
     parser.add_argument("--seed", type=int, default=0, help="task seed (default 0)")
     parser.add_argument("--steps", type=int, default=20, help="control steps to run (default 20)")
     parser.add_argument("--action", type=float, nargs="+", default=None, metavar="VALUE",
@@ -78,6 +80,7 @@ def look(task: str, task_options: dict, seed: int, steps: int, action=None) -> N
 def run(args) -> int:
     from chaos_mj.cli.train import parse_assignments
 
-    look(args.task, parse_assignments(args.task_options, "--task-option"), args.seed,
+    look(args.task, {**parse_assignments(args.task_options, "--task-option"),
+                     **_variant_flags.options(args)}, args.seed,
          args.steps, args.action)
     return 0

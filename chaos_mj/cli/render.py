@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from chaos_mj.cli import _variant_flags
 from chaos_mj.errors import UserError
 
 NAME = "render"
@@ -32,6 +33,7 @@ def add_arguments(parser):
                      help="with --untrained: task name or MODULE:FUNCTION (reach_avoid)")
     who.add_argument("--task-option", dest="task_options", action="append", default=[],
                      metavar="NAME=VALUE", help="with --untrained: task option (repeatable)")
+    _variant_flags.add(who, allow_changed=True)
     who.add_argument("--compare-initial", action="store_true",
                      help="also render the run's untrained agent (same seed and config) on the "
                           "same layouts, one row above the trained one: before vs after learning")
@@ -131,9 +133,10 @@ def subjects(args) -> tuple[list, str]:
             raise UserError("--compare-initial compares a trained run with its start; "
                             "it needs a run directory, not --untrained")
         seed = _integer(args.seed, "--seed", 0)
+        options = {**parse_assignments(args.task_options, "--task-option"),
+                   **_variant_flags.options(args)}
         config = RunConfig(task=args.task, agent=args.agent, preset=args.preset, seed=seed,
-                           task_options=parse_assignments(args.task_options, "--task-option"),
-                           ).validate()
+                           task_options=options).validate()
         label = f"untrained ({config.agent} {config.preset}, seed {seed})"
         return ([Subject(label, make_agent(config), config.task, dict(config.task_options))],
                 f"untrained-{config.agent}-{config.preset}-seed{seed}")
@@ -141,7 +144,8 @@ def subjects(args) -> tuple[list, str]:
         raise UserError("give a run directory or checkpoint to render, or --untrained")
     if not args.source.exists():
         raise UserError(f"no run directory or checkpoint at {args.source}")
-    loaded = load_agent(args.source)
+    loaded = load_agent(args.source, allow_changed_model=args.allow_changed_model)
+    loaded.task_options.update(_variant_flags.options(args))  # e.g. the policy on another robot
     episodes = f"{loaded.episode} episode{'' if loaded.episode == 1 else 's'}"
     trained = Subject(f"after learning ({episodes})", loaded.agent,
                       loaded.task_name, dict(loaded.task_options))

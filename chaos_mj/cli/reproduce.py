@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from chaos_mj.cli import _variant_flags
+
 NAME = "reproduce"
 HELP = "train seeds, change the environment, measure Lyapunov exponents, write OUT/report.md"
 
@@ -19,6 +21,7 @@ def add_arguments(parser):
                         "(repeatable; default obstacle_radius=3.0)")
     parser.add_argument("--task-option", dest="task_options", action="append", default=[],
                         metavar="NAME=VALUE", help="task option of both phases (repeatable)")
+    _variant_flags.add(parser)
     parser.add_argument("--agent", default="chaotic", help="learner (chaotic)")
     parser.add_argument("--preset", default="default", help="learner preset (default)")
     parser.add_argument("--set", dest="agent_options", action="append", default=[],
@@ -39,7 +42,8 @@ def run(args) -> int:
     change = parse_assignments(args.change, "--change") if args.change else dict(DEFAULT_CHANGE)
     reproduce(ReproduceSettings(
         seeds=tuple(args.seeds), episodes=args.episodes, change_episodes=args.change_episodes,
-        change=change, task_options=parse_assignments(args.task_options, "--task-option"),
+        change=change, task_options={**parse_assignments(args.task_options, "--task-option"),
+                                      **_variant_flags.options(args)},
         agent=args.agent, preset=args.preset,
         agent_options=parse_assignments(args.agent_options, "--set"),
         lyapunov_every=args.lyapunov_every, out=args.out, workers=args.workers,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from chaos_mj.cli import _variant_flags
 from chaos_mj.errors import UserError
 
 NAME = "train"
@@ -24,6 +25,7 @@ def add_arguments(parser):
     parser.add_argument("--task-option", dest="task_options", action="append", default=[],
                         metavar="NAME=VALUE", help="task option, e.g. obstacle_radius=2 "
                         "(repeatable; reach_avoid's: " + ", ".join(_task_option_names()) + ")")
+    _variant_flags.add(parser, allow_changed=True)
     parser.add_argument("--config", type=Path, metavar="FILE",
                         help="JSON file with run fields (task, agent, preset, agent_options, ...)")
     parser.add_argument("--episodes", type=int, help="episodes to train (default 5000)")
@@ -85,10 +87,11 @@ def run(args) -> int:
     from chaos_mj.training import RunConfig, RunDirectory, default_run_dir, train
 
     if args.resume is not None:
-        if args.run_dir or args.config or args.agent_options or args.task_options:
+        if (args.run_dir or args.config or args.agent_options or args.task_options
+                or _variant_flags.options(args)):
             raise UserError("--resume takes the run's saved config; only --episodes may change")
         result = train(None, args.resume, resume=True, progress=not args.quiet,
-                       episodes=args.episodes)
+                       episodes=args.episodes, allow_changed_model=args.allow_changed_model)
     else:
         fields = _from_file(args.config) if args.config else {}
         cli = {"task": args.task, "agent": args.agent, "preset": args.preset}
@@ -102,6 +105,7 @@ def run(args) -> int:
                 raise UserError(f"config file {args.config}: {name} must be a mapping of "
                                 f"NAME: VALUE, got {fields[name]!r}")
             fields[name].update(parse_assignments(items, flag))
+        fields["task_options"].update(_variant_flags.options(args))
         for name in ("episodes", "seed", "checkpoint_every", "max_env_steps"):
             if getattr(args, name) is not None:
                 fields[name] = getattr(args, name)

@@ -12,6 +12,11 @@ from chaos_mj import learners
 from chaos_mj.errors import UserError
 
 
+MODEL_PATH_OPTIONS = ("robot", "scene", "robot_xml")
+"""Task options that may name a model file: a path among them is recorded absolute, so a run
+can be resumed or rendered from another directory (a shipped name stays a name)."""
+
+
 @dataclasses.dataclass
 class RunConfig:
     """Everything that defines a training run; saved as config.json in its directory."""
@@ -45,6 +50,11 @@ class RunConfig:
         if isinstance(self.task, str) and ".py:" in self.task:
             where, _, function = self.task.rpartition(":")
             self.task = f"{Path(where).resolve()}:{function}"
+        if isinstance(self.task_options, dict):  # model files given by path: recorded absolute
+            for name in MODEL_PATH_OPTIONS:
+                value = self.task_options.get(name)
+                if isinstance(value, str) and ("/" in value or value.endswith(".xml")):
+                    self.task_options = {**self.task_options, name: str(Path(value).resolve())}
 
     def validate(self) -> "RunConfig":
         if not isinstance(self.task, str) or not self.task:

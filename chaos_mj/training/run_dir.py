@@ -16,6 +16,7 @@ then renamed).
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import os
@@ -97,6 +98,21 @@ class RunDirectory:
         if episodes > payload["run"].get("episodes", 0):
             payload["run"]["episodes"] = episodes
             atomic_write(self.config_path, json.dumps(payload, indent=2) + "\n")
+
+    def check_model_files(self) -> None:
+        """UserError, one line, if a model file the run recorded (config.json's
+        ``model_files``: absolute path -> sha256) differs now or is gone."""
+        recorded = self.read_payload().get("model_files") or {}
+        changed = []
+        for path, digest in recorded.items():
+            file = Path(path)
+            now = hashlib.sha256(file.read_bytes()).hexdigest() if file.is_file() else "missing"
+            if now != digest:
+                changed.append(path + (" (missing)" if now == "missing" else ""))
+        if changed:
+            raise UserError(f"{self.path}: model file(s) changed since the run was made: "
+                            f"{', '.join(changed)}; restore them, or pass "
+                            "--allow-changed-model to use them as they are now")
 
     def facts(self) -> list[tuple]:
         """The task's episode facts as (column, counted, label, success), from config.json

@@ -89,7 +89,8 @@ Hook = Callable[[int, Any, Any, Path], None]
 
 def train(config: RunConfig | None, run_dir: str | os.PathLike, *, resume: bool = False,
           overwrite: bool = False, progress: bool = True,
-          hooks: tuple[Hook, ...] = (), episodes: int | None = None) -> RunResult:
+          hooks: tuple[Hook, ...] = (), episodes: int | None = None,
+          allow_changed_model: bool = False) -> RunResult:
     """Train (or resume) the run in ``run_dir`` and return its metrics.
 
     New runs refuse a directory that already holds results unless ``overwrite``; then the
@@ -103,6 +104,8 @@ def train(config: RunConfig | None, run_dir: str | os.PathLike, *, resume: bool 
         if not run.holds_results():
             raise UserError(f"cannot resume {run.path}: it holds no run (no config.json)")
         config = run.read_config()
+        if not allow_changed_model:
+            run.check_model_files()
         if episodes is not None:
             config = dataclasses.replace(config, episodes=max(episodes, config.episodes)
                                          ).validate()
@@ -277,7 +280,9 @@ def _create(run: RunDirectory, config: RunConfig, agent, env) -> None:
     crash never leaves a half-made directory that blocks the same command."""
     making = RunDirectory(run.path.with_name(f".{run.path.name}.creating"))
     shutil.rmtree(making.path, ignore_errors=True)
-    making.write_config(config, agent, env.task.EPISODE_FACTS)
+    files = getattr(env.task, "model_files", None) or {}
+    making.write_config(config, agent, env.task.EPISODE_FACTS,
+                        **({"model_files": files} if files else {}))
     making.open_metrics(env.task.EPISODE_FACTS, keep_episodes=0).close()
     checkpoints.save(making.checkpoints, agent, env, episode=0, env_steps=0)
     if run.path.is_dir() and not any(run.path.iterdir()):
@@ -356,8 +361,9 @@ class LoadedAgent:
     run_config: RunConfig
 
 
-def load_agent(path: str | os.PathLike) -> LoadedAgent:
-    """The learner saved in a run directory (its latest checkpoint) or a checkpoint file."""
+def load_agent(path: str | os.PathLike, allow_changed_model: bool = False) -> LoadedAgent:
+    """The learner saved in a run directory (its latest checkpoint) or a checkpoint file;
+    refused (UserError) if the run's model files changed since, unless allowed."""
     path = Path(path)
     if path.is_dir():
         run_dir, ckpt = path, checkpoints.latest(path / "checkpoints")
@@ -367,6 +373,8 @@ def load_agent(path: str | os.PathLike) -> LoadedAgent:
     else:
         raise UserError(f"no run directory or checkpoint at {path}")
     config = read_run_config(run_dir)
+    if not allow_changed_model:
+        RunDirectory(run_dir).check_model_files()
     saved = checkpoints.load(ckpt)
     agent = make_agent(config)
     checkpoints.restore(saved, agent, env=None)
