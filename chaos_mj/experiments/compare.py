@@ -38,6 +38,8 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 
+from chaos_mj.cli import _variant_flags
+
 AGENTS = ("chaotic", "noise", "ppo")
 WINDOW = 100  # episodes in the success-rate and steps windows
 SUCCESS_TARGET = 0.9
@@ -60,6 +62,8 @@ class Job:
     """Config preset of the actor-critics (unused by PPO)."""
     run_dir: Path
     """Where the run writes its own files."""
+    task_options: dict = dataclasses.field(default_factory=dict, hash=False)
+    """reach_avoid options (e.g. the --robot / --scene variant)."""
 
 
 @dataclasses.dataclass
@@ -78,6 +82,7 @@ def run_actor_critic(job: Job) -> list[dict]:
     from chaos_mj.training import RunConfig, train
 
     config = RunConfig(task="reach_avoid", agent=job.agent, preset=job.preset, seed=job.seed,
+                       task_options=dict(job.task_options),
                        episodes=job.env_steps, max_env_steps=job.env_steps,
                        checkpoint_every=job.env_steps)
     result = train(config, run_dir=job.run_dir, overwrite=True, progress=False)
@@ -99,7 +104,7 @@ def run_ppo(job: Job) -> list[dict]:
     agent_seed, task_seed = seeds_for(job.seed)
     # The task's generator seeded at construction as in the actor-critics' runs (the vector
     # env is never reset with a seed), so episode k starts from the same layout.
-    env = gymnasium.make(tasks.GYM_ENV_ID, seed=task_seed)
+    env = gymnasium.make(tasks.GYM_ENV_ID, seed=task_seed, **job.task_options)
     env = gymnasium.wrappers.RescaleAction(env, -1.0, 1.0)
     log = EpisodeEnds(env)
     env = Monitor(log)
@@ -327,7 +332,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="parallel processes (default 2)")
     parser.add_argument("--chaotic-preset", default="default", help="preset of the chaotic learner")
     parser.add_argument("--noise-preset", default="default", help="preset of the noise baseline")
+    _variant_flags.add(parser)
     args = parser.parse_args(argv)
+    variant = _variant_flags.options(args)
 
     if "ppo" in args.agents:
         try:
@@ -337,7 +344,8 @@ def main(argv: list[str] | None = None) -> int:
                          "pip install 'chaos-mj[baselines]'; or pass --agents chaotic,noise")
     presets = {"chaotic": args.chaotic_preset, "noise": args.noise_preset, "ppo": "-"}
     # Slowest learner first, so the pool does not end on one long job.
-    jobs = [Job(agent, seed, args.env_steps, presets[agent], args.out / "runs" / f"{agent}-seed{seed}")
+    jobs = [Job(agent, seed, args.env_steps, presets[agent], args.out / "runs" / f"{agent}-seed{seed}",
+                variant)
             for agent in sorted(args.agents, key=lambda a: a != "ppo") for seed in args.seeds]
     args.out.mkdir(parents=True, exist_ok=True)
     print(f"{len(jobs)} runs of {args.env_steps:,} env steps on {args.workers} processes")
