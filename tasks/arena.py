@@ -137,6 +137,23 @@ class Physics(mujoco.Physics):
         _, _, _, w, x, y, z = self._root()
         return math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x * x + y * y))))
 
+    scan_substeps = False
+    """Set for variants (contact_test "contacts"): `step` then records in `touched_obstacle`
+    whether a robot geom touched an obstacle-group geom on any substep of the step."""
+    touched_obstacle = False
+
+    def step(self, nstep: int = 1) -> None:
+        if not self.scan_substeps:
+            return super().step(nstep)
+        m, d = self.model.ptr, self.data.ptr
+        mask = self.obstacle_geom_mask()
+        touched = False
+        with self.check_invalid_state():
+            for _ in range(nstep):  # the same computation as mj_step(m, d, nstep)
+                mj.mj_step(m, d, 1)
+                touched = touched or self.robot_contacts(mask) > 0
+        self.touched_obstacle = touched
+
     def robot_contacts(self, other_mask: np.ndarray) -> int:
         """Active contacts (MuJoCo's, at the latest substep, penetration or within margin)
         between a robot geom and a geom with ``other_mask[geom]``."""
@@ -187,7 +204,7 @@ class Physics(mujoco.Physics):
         obstacle group (extra, low, overhead and terrain-mounted obstacles all count).
         """
         if self.contact_test == "contacts":
-            return self.robot_contacts(self.obstacle_geom_mask()) > 0
+            return self.robot_contacts(self.obstacle_geom_mask()) > 0  # contacts now
         reach = self.robot_radius() + self.obstacle_radius() + CONTACT_TOLERANCE
         return self._distance_to_mocap(self._ids()["obstacle_mocap"]) <= reach
 
@@ -268,6 +285,7 @@ def load_physics(config) -> Physics:
     physics.cameras_added = tuple(added)
     physics.model_files = variants.digests(files)
     physics.contact_test = config.contact_test or ("disc" if default else "contacts")
+    physics.scan_substeps = physics.contact_test == "contacts"
     key = mj.mj_name2id(model, mj.mjtObj.mjOBJ_KEY, "home")
     adr = model.jnt_qposadr[mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, "root")]
     physics.home_qpos = (model.key_qpos[key] if key >= 0 else model.qpos0).copy()

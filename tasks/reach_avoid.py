@@ -89,8 +89,9 @@ class ReachAvoidConfig:
     default robot in the default scene, "site" for every other variant."""
     contact_test: str | None = None
     """"disc": the exact disc condition of the paper's arena (one upright cylinder obstacle,
-    cylinder chassis); "contacts": MuJoCo's contacts between any robot geom and any
-    obstacle-group geom. None: "disc" for the default robot and scene, else "contacts"."""
+    cylinder chassis; checked after the control step); "contacts": MuJoCo's contacts
+    between any robot geom and any obstacle-group geom on any physics substep of the control
+    step. None: "disc" for the default robot and scene, else "contacts"."""
     tip_angle: float = 45.0
     """Tilt (degrees between the robot's z axis and the vertical: roll and pitch together)
     beyond which a variant's robot has tipped over: the episode ends (discount 0) and its
@@ -331,7 +332,8 @@ class ReachAvoid(ChaosTask):
         if self.paper_arena and self._physics.contact_test == "disc":
             self._contact = math.hypot(x - obstacle[0], y - obstacle[1]) <= self._contact_reach
             return
-        self._contact = self._physics.obstacle_contact()
+        self._contact = (self._physics.touched_obstacle if self._physics.contact_test == "contacts"
+                         else self._physics.obstacle_contact())
         if not self.paper_arena:
             qx, qy = self._root_qpos[4], self._root_qpos[5]
             self._tipped = 1.0 - 2.0 * (qx * qx + qy * qy) < self._tip_cos  # cos(tilt)

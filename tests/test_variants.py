@@ -1,0 +1,179 @@
+"""Robot and scene variants: names and paths, the contracts, 3-D sensing, contacts, tipping,
+and the model files a run records."""
+
+import json
+import math
+import shutil
+
+import mujoco
+import numpy as np
+import pytest
+
+from chaos_mj import assets, tasks
+from chaos_mj.cli import main
+from chaos_mj.tasks.base import Layout
+
+TWO = assets.DEFAULT_ROBOT_XML.read_text()
+
+
+def robot_copy(tmp_path, old, new, name="robot.xml"):
+    assert old in TWO, old
+    path = tmp_path / name
+    path.write_text(TWO.replace(old, new))
+    return str(path)
+
+
+def one_error_line(capsys, argv):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("chaos-mj: error: "), err
+    return err[0]
+
+
+def test_variants_command_lists_robots_and_scenes(capsys):
+    assert main(["variants"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    robots, scenes = out.index("robots:"), out.index("scenes:")
+    names = [line.split()[0] for line in out[robots + 1:scenes]]
+    assert names == ["four_wheeled", "two_wheeled"]
+    assert [line.split()[0] for line in out[scenes + 1:]] == ["arena", "heights", "terrain"]
+    assert all(line.startswith("  ") and len(line.split()) > 3 for line in out
+               if line not in ("robots:", "scenes:"))
+
+
+@pytest.mark.parametrize("flag, value", [("--robot", "six_wheeled"), ("--scene", "moon"),
+                                         ("--robot", "/no/such/robot.xml")])
+def test_unknown_variant_is_one_error_line(capsys, flag, value):
+    line = one_error_line(capsys, ["look", flag, value, "--steps", "1"])
+    assert value in line
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ('<velocity name="left" joint="left_wheel" class="two_wheeled" kv="1.0"',
+     '<motor name="left" joint="left_wheel" class="two_wheeled"', "must be a velocity actuator"),
+    ('<joint name="left_wheel" class="wheel"/>', '<joint name="left_wheel" class="wheel" type="slide"/>',
+     "must drive a hinge joint"),
+    ('kv="1.0" ctrlrange="-10 10"', 'kv="1.0" ctrlrange="0 0"', "LOW < HIGH"),
+    ('kv="1.0" ctrlrange="-10 10"', 'kv="1.0" ctrlrange="10 -10"', "LOW < HIGH"),
+    ('<velocity name="right"', '<velocity name="rear"', "'rear' is neither left\\* nor right\\*"),
+    ('<site name="sensor" pos="0 0 0.3"', '<site name="sensor" pos="0 0 0.9"', "never cross the goal"),
+])
+def test_contract_violations_give_one_clear_error(tmp_path, capsys, old, new, message):
+    path = robot_copy(tmp_path, old, new)
+    with pytest.raises(tasks.TaskError, match=message):
+        tasks.load("reach_avoid", robot=path)
+    one_error_line(capsys, ["look", "--robot", path, "--steps", "1"])
+
+
+def test_a_high_sensor_with_a_downward_ring_sees_and_warns(tmp_path):
+    path = robot_copy(tmp_path, '<site name="sensor" pos="0 0 0.3"', '<site name="sensor" pos="0 0 0.9"')
+    with pytest.warns(UserWarning, match="only its downward rings"):
+        env = tasks.load("reach_avoid", robot=path, sensor_elevations=[0, -15])
+    env.task.fixed_layout = Layout((0.0, 5.0), math.pi / 2, (5.0, -5.0))
+    ts = env.reset()
+    assert ts.observation["goal"][:72].max() == 0 and ts.observation["goal"][72:].max() > 0
+
+
+def test_missing_follow_camera_gets_a_stand_in(tmp_path):
+    path = robot_copy(tmp_path, '<camera name="follow"', '<camera name="elsewhere"')
+    env = tasks.load("reach_avoid", robot=path)
+    assert env.physics.cameras_added == ("follow",)
+    assert env.physics.model.name2id("follow", "camera") >= 0
+
+
+def test_meshes_next_to_the_robot_load_from_any_directory(tmp_path, monkeypatch):
+    folder = tmp_path / "mine"
+    shutil.copytree(assets.ROBOTS_DIR / "four_wheeled", folder)
+    (folder / "four_wheeled.xml").rename(folder / "mine.xml")
+    monkeypatch.chdir(tmp_path / "..")
+    env = tasks.load("reach_avoid", robot=str(folder))  # a Menagerie-style folder
+    assert env.physics.model.nmesh == 1
+    assert str(folder / "meshes" / "shell.obj") in env.task.model_files
+
+
+def test_box_chassis_and_four_wheels_give_the_footprint_and_drive_all_wheels():
+    env = tasks.load("reach_avoid", seed=0, robot="four_wheeled")
+    p = env.physics
+    assert p.robot_radius() == pytest.approx(math.hypot(0.15 + 0.1, 0.275 + 0.035), abs=1e-12)
+    assert len(p.drive.left) == len(p.drive.right) == 2
+    env.reset()
+    env.step([0.5, -0.5])
+    ctrl = p.data.ctrl
+    np.testing.assert_allclose(ctrl[list(p.drive.left)], 10.0)
+    np.testing.assert_allclose(ctrl[list(p.drive.right)], -10.0)
+
+
+def test_default_task_keeps_the_paper_path():
+    env = tasks.load("reach_avoid", seed=0)
+    assert env.task.paper_arena and env.task.sensor_frame == "heading"
+    assert env.physics.contact_test == "disc"
+    assert [f.column for f in env.task.EPISODE_FACTS] == ["reached", "contact_steps"]
+    ts = env.reset()
+    assert ts.observation["goal"].shape == ts.observation["obstacle"].shape == (72,)
+
+
+def test_rays_are_cast_in_the_sensor_sites_frame():
+    env = tasks.load("reach_avoid", seed=0, scene="terrain", sensor_elevations=[0, 15])
+    env.reset()
+    p = env.physics
+    quat = np.array([math.cos(0.2), 0.0, math.sin(0.2), 0.0])  # pitched 0.4 rad
+    p.data.qpos[3:7] = quat
+    env.task.get_observation(p)
+    xmat = np.zeros(9)
+    mujoco.mju_quat2Mat(xmat, quat)
+    vision = env.task._vision
+    np.testing.assert_allclose(vision._vec, vision._local @ xmat.reshape(3, 3).T, atol=1e-12)
+    assert vision.n_rays == 2 * 72 * 3
+
+
+def test_heights_obstacles_are_told_apart_by_the_rings_and_all_count_as_contact():
+    env = tasks.load("reach_avoid", seed=0, robot="four_wheeled", scene="heights",
+                     sensor_elevations=[0, 15, -15])
+    far = (8.5, -8.5)
+    rings = {}
+    # facing each fixed obstacle from 1.2 m: the low block (-4, 2), the bar (4, 2), the pillar
+    for name, xy in (("block", (-4.0, 0.9)), ("bar", (4.0, 1.3)), ("pillar", (0.0, -4.6))):
+        env.task.fixed_layout = Layout(xy, math.pi / 2, far)
+        obstacle = env.reset().observation["obstacle"].reshape(3, 72)
+        ahead = obstacle[:, [70, 71, 0, 1, 2]]  # cell 0 is on the heading
+        rings[name] = tuple(bool(ahead[r].max() > 0) for r in range(3))
+    assert rings == {"block": (False, False, True), "bar": (False, True, False),
+                     "pillar": (True, True, True)}
+    for xy in ((-4.0, 1.4), (4.0, 1.85)):  # driving into the block and under the bar
+        env.task.fixed_layout = Layout(xy, math.pi / 2, far)
+        env.reset()
+        touched = False
+        for _ in range(10):
+            ts = env.step([0.5, 0.5])
+            touched |= env.task.touching_obstacle
+        assert touched and ts.reward is not None
+
+
+def test_tipping_over_ends_the_episode_with_a_flag():
+    env = tasks.load("reach_avoid", seed=0, scene="terrain")
+    assert env.task.EPISODE_FACTS[-1].column == "tipped"
+    env.reset()
+    env.physics.data.qpos[3:7] = [0.0, 1.0, 0.0, 0.0]  # upside down
+    env.physics.data.qpos[2] = 1.0
+    ts = env.step([0.0, 0.0])
+    assert env.task.step_facts()[-1] is True or env.task.step_facts()[-1] == np.True_
+    assert ts.last() and ts.discount == 0.0
+
+
+def test_runs_record_model_files_and_refuse_changed_ones(tmp_path, capsys, monkeypatch):
+    folder = tmp_path / "bot"
+    folder.mkdir()
+    (folder / "bot.xml").write_text(TWO)
+    monkeypatch.chdir(tmp_path)
+    run = tmp_path / "run"
+    assert main(["train", "--quiet", "--robot", "bot/bot.xml", "--episodes", "2",
+                 "--run-dir", str(run)]) == 0
+    payload = json.loads((run / "config.json").read_text())
+    assert payload["run"]["task_options"]["robot"] == str(folder / "bot.xml")
+    assert set(payload["model_files"]) == {str(folder / "bot.xml"), str(assets.SCENE_XML)}
+    (folder / "bot.xml").write_text(TWO.replace('kv="1.0" ctrlrange="-10 10"', 'kv="1.0" ctrlrange="-9 9"'))
+    for argv in (["train", "--quiet", "--resume", str(run), "--episodes", "3"],
+                 ["render", str(run), "--episodes", "1", "--max-steps", "2", "-o", "x.mp4"]):
+        assert "model file(s) changed" in one_error_line(capsys, argv)
+    assert main(["train", "--quiet", "--resume", str(run), "--episodes", "3",
+                 "--allow-changed-model"]) == 0
