@@ -4,6 +4,7 @@ the robot contract checked at load, and named accessors (dm_control's Physics pa
 from __future__ import annotations
 
 import math
+import types
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -137,14 +138,12 @@ class Physics(mujoco.Physics):
         _, _, _, w, x, y, z = self._root()
         return math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * (x * x + y * y))))
 
-    scan_substeps = False
-    """Set for variants (contact_test "contacts"): `step` then records in `touched_obstacle`
-    whether a robot geom touched an obstacle-group geom on any substep of the step."""
     touched_obstacle = False
+    """With contact_test "contacts": whether a robot geom touched an obstacle-group geom on
+    any substep of the latest `step` (load_physics then installs `_scanning_step` as this
+    physics' step; the paper's arena keeps dm_control's plain step)."""
 
-    def step(self, nstep: int = 1) -> None:
-        if not self.scan_substeps:
-            return super().step(nstep)
+    def _scanning_step(self, nstep: int = 1) -> None:
         m, d = self.model.ptr, self.data.ptr
         mask = self.obstacle_geom_mask()
         touched = False
@@ -285,7 +284,8 @@ def load_physics(config) -> Physics:
     physics.cameras_added = tuple(added)
     physics.model_files = variants.digests(files)
     physics.contact_test = config.contact_test or ("disc" if default else "contacts")
-    physics.scan_substeps = physics.contact_test == "contacts"
+    if physics.contact_test == "contacts":
+        physics.step = types.MethodType(Physics._scanning_step, physics)
     key = mj.mj_name2id(model, mj.mjtObj.mjOBJ_KEY, "home")
     adr = model.jnt_qposadr[mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, "root")]
     physics.home_qpos = (model.key_qpos[key] if key >= 0 else model.qpos0).copy()

@@ -232,6 +232,9 @@ class ReachAvoid(ChaosTask):
         self._quat = np.zeros(4)
         self._xmat = np.zeros(9)
         self._physics = physics
+        self._disc = self.paper_arena and physics.contact_test == "disc"
+        self._two_actuators = len(self._actuators) == 2
+        self._heading_frame = self.sensor_frame == "heading"
         robot_radius = physics.robot_radius()
         self._reach = (self.config.reach_distance if self.config.reach_distance is not None
                        else self.config.goal_radius + robot_radius)
@@ -315,7 +318,7 @@ class ReachAvoid(ChaosTask):
         left = min(max(left, -ACTION_LIMIT), ACTION_LIMIT)
         right = min(max(right, -ACTION_LIMIT), ACTION_LIMIT)
         ctrl = physics.data.ctrl
-        if len(self._actuators) == 2:
+        if self._two_actuators:
             ctrl[self._actuators[0]] = self._ctrl_mid[0] + self._ctrl_gain[0] * left
             ctrl[self._actuators[1]] = self._ctrl_mid[1] + self._ctrl_gain[1] * right
             return
@@ -329,7 +332,7 @@ class ReachAvoid(ChaosTask):
         goal, obstacle = self._goal_pos, self._obstacle_pos
         # Same conditions as Physics.goal_distance() / obstacle_contact(), inlined.
         self._reached = math.hypot(x - goal[0], y - goal[1]) <= self._reach
-        if self.paper_arena and self._physics.contact_test == "disc":
+        if self._disc:
             self._contact = math.hypot(x - obstacle[0], y - obstacle[1]) <= self._contact_reach
             return
         self._contact = (self._physics.touched_obstacle if self._physics.contact_test == "contacts"
@@ -394,7 +397,7 @@ class ReachAvoid(ChaosTask):
     def get_observation(self, physics: Physics):
         root = self._root_qpos
         origin = site_position(root, self._sensor_offset, self._sensor_origin)
-        if self.sensor_frame == "heading":
+        if self._heading_frame:
             cells = self._vision.read(self._bound[1], origin, heading_of(root))
         else:  # the site's frame: the root's rotation times the site's own
             mj.mju_mulQuat(self._quat, root[3:7], self._sensor_quat)
