@@ -50,7 +50,7 @@ def _task_option_names() -> list[str]:
     from pathlib import Path
 
     tasks_dir = Path(importlib.util.find_spec("chaos_mj.tasks").origin).parent  # not imported
-    tree = ast.parse((tasks_dir / "reach_avoid.py").read_text())
+    tree = ast.parse((tasks_dir / "reach_avoid_config.py").read_text())
     config = next(node for node in tree.body
                   if isinstance(node, ast.ClassDef) and node.name == "ReachAvoidConfig")
     return [stmt.target.id for stmt in config.body if isinstance(stmt, ast.AnnAssign)]

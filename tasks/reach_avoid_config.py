@@ -1,0 +1,155 @@
+"""The options of the reach-avoid task (`ReachAvoidConfig`), validated on construction."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from chaos_mj.tasks import variants
+from chaos_mj.tasks.errors import TaskError
+
+FIELD_HALF_SIZE = 10.0  # walls' inner faces, fixed by the scene contract (docs/variants.md)
+
+
+@dataclasses.dataclass(frozen=True)
+class ReachAvoidConfig:
+    """Options of the reach-avoid task; each is a keyword of ``tasks.load("reach_avoid")``."""
+
+    goal_reward: float = 0.8
+    """Reward on the step the robot comes into the goal area (the episode ends)."""
+    obstacle_penalty: float = -0.1
+    """Reward on each step the robot touches the obstacle (a small negative number)."""
+    goal_position: tuple[float, float] = (0.0, 8.0)
+    """Centre of the goal disc, in the field frame."""
+    goal_radius: float = 1.0
+    """Radius of the goal disc."""
+    obstacle_radius: float = 1.5
+    """Radius of the obstacle cylinder."""
+    reach_distance: float | None = None
+    """Robot-centre-to-goal-centre distance that counts as reaching the goal; None means
+    goal_radius + robot radius, i.e. the robot's disc touches the goal disc."""
+    time_limit_steps: int = 1000
+    """Control steps before an episode is cut (discount 1 at the cut)."""
+    control_timestep: float = 0.2
+    """Seconds of simulated time per control step (10 physics steps of 0.02 s). The robot's
+    wheels reach a new command within one step (README "The task")."""
+    n_cells: int = 72
+    """Cells per visual sensor (360 / n_cells degrees each)."""
+    rays_per_cell: int = 3
+    """Rays cast across each cell; 3 keeps rays 1.67 degrees apart, so a goal of radius 1
+    seen from the far corner (about 4 degrees wide) is never missed."""
+    sensor_range: float = 30.0
+    """Distance at which a cell's closeness falls to 0 (longer than the field's diagonal)."""
+    spawn_clearance: float = 0.2
+    """Extra free distance between robot, goal, obstacle and walls when placing them."""
+    robot: str = "two_wheeled"
+    """A shipped robot (``chaos-mj variants``: assets/robots/<name>/) or the path of a robot
+    MJCF (or its folder) keeping the robot contract (docs/variants.md)."""
+    scene: str = "arena"
+    """A shipped scene (assets/scenes/<name>.xml) or the path of a scene MJCF keeping the
+    scene contract (docs/variants.md). "arena" is the paper's flat field."""
+    robot_xml: str | None = None
+    """Older name of ``robot`` for a path (kept so earlier runs load); None: use ``robot``."""
+    sensor_elevations: tuple[float, ...] = (0.0,)
+    """Elevation (degrees, up positive) of each ring of rays per sensor, in the sensor's
+    frame; the observation is len(sensor_elevations) x n_cells per sensor, ring-major."""
+    sensor_frame: str | None = None
+    """"heading": rays turn with the robot's heading only (horizontal rings; the paper's
+    sensor, exact for the flat arena); "site": rays are cast in the sensor site's full 3-D
+    frame, so a pitched or rolled robot sees in its own frame. None: "heading" for the
+    default robot in the default scene, "site" for every other variant."""
+    contact_test: str | None = None
+    """"disc": the exact disc condition of the paper's arena (one upright cylinder obstacle,
+    cylinder chassis; checked after the control step); "contacts": MuJoCo's contacts
+    between any robot geom and any obstacle-group geom on any physics substep of the control
+    step. None: "disc" for the default robot and scene, else "contacts"."""
+    tip_angle: float = 45.0
+    """Tilt (degrees between the robot's z axis and the vertical: roll and pitch together)
+    beyond which a variant's robot has tipped over: the episode ends (discount 0) and its
+    ``tipped`` column is 1. The flat default arena has no such column."""
+
+    @classmethod
+    def from_options(cls, **options) -> "ReachAvoidConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(options) - names)
+        if unknown:
+            raise TaskError(f"unknown reach_avoid option(s) {', '.join(unknown)}; "
+                            f"valid options: {', '.join(sorted(names))}")
+        config = cls(**options)
+        config.validate()
+        return config
+
+    def validate(self) -> None:
+        def number(name, positive=False, integer=False):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+                    integer and not isinstance(value, int)):
+                kind = "an integer" if integer else "a number"
+                raise TaskError(f"reach_avoid option {name} must be {kind}, got {value!r}")
+            if not math.isfinite(value) or (positive and value <= 0):
+                raise TaskError(f"reach_avoid option {name} must be "
+                                f"{'positive and ' if positive else ''}finite, got {value!r}")
+
+        for name in ("goal_reward", "obstacle_penalty"):
+            number(name)
+        for name in ("goal_radius", "obstacle_radius", "control_timestep", "sensor_range"):
+            number(name, positive=True)
+        for name in ("time_limit_steps", "n_cells", "rays_per_cell"):
+            number(name, positive=True, integer=True)
+        limits = {"control_timestep": 10.0, "time_limit_steps": 1_000_000, "n_cells": 3600,
+                  "rays_per_cell": 100, "sensor_range": 1e4, "goal_radius": FIELD_HALF_SIZE}
+        for name, limit in limits.items():  # beyond these the model or the arrays blow up
+            if getattr(self, name) > limit:
+                raise TaskError(f"reach_avoid option {name} must be <= {limit:g}, "
+                                f"got {getattr(self, name)!r}")
+        number("spawn_clearance")
+        if self.spawn_clearance < 0:
+            raise TaskError("reach_avoid option spawn_clearance must be >= 0")
+        # Room for the robot (radius <= 0.5 by the robot contract) and the obstacle with this
+        # clearance on each side: past this no layout can be placed.
+        if 2 * self.obstacle_radius + 4 * self.spawn_clearance + 1.0 > 2 * FIELD_HALF_SIZE:
+            raise TaskError(f"reach_avoid option spawn_clearance {self.spawn_clearance!r} leaves "
+                            "no room to place the robot and the obstacle in the field")
+        if self.robot_xml is not None and not isinstance(self.robot_xml, str):
+            raise TaskError(f"reach_avoid option robot_xml must be a path (a string), "
+                            f"got {self.robot_xml!r}")
+        try:
+            rings = tuple(float(v) for v in self.sensor_elevations)
+        except (TypeError, ValueError):
+            rings = ()
+        if not rings or len(rings) > 9 or not all(-89 <= v <= 89 for v in rings):
+            raise TaskError("reach_avoid option sensor_elevations must be 1 to 9 angles in "
+                            f"degrees within [-89, 89], got {self.sensor_elevations!r}")
+        object.__setattr__(self, "sensor_elevations", rings)
+        for name, allowed in (("sensor_frame", ("heading", "site")),
+                              ("contact_test", ("disc", "contacts"))):
+            if getattr(self, name) not in (None, *allowed):
+                raise TaskError(f"reach_avoid option {name} must be one of "
+                                f"{', '.join(allowed)}, got {getattr(self, name)!r}")
+        number("tip_angle", positive=True)
+        self.robot_path()
+        self.scene_path()
+        if self.reach_distance is not None:
+            number("reach_distance", positive=True)
+        try:
+            gx, gy = (float(v) for v in self.goal_position)
+        except (TypeError, ValueError):
+            raise TaskError(f"reach_avoid option goal_position must be two numbers, "
+                            f"got {self.goal_position!r}") from None
+        limit = FIELD_HALF_SIZE - self.goal_radius
+        if not (abs(gx) <= limit and abs(gy) <= limit):
+            raise TaskError(f"goal_position {self.goal_position!r} puts the goal outside the "
+                            f"field (|x|, |y| <= {limit:g})")
+        if self.obstacle_radius >= FIELD_HALF_SIZE / 2:
+            raise TaskError(f"obstacle_radius {self.obstacle_radius!r} leaves no room in the field")
+
+
+    def robot_path(self):
+        """The robot MJCF, absolute (robot_xml wins when given)."""
+        return variants.resolve_robot(self.robot_xml if self.robot_xml is not None else self.robot)
+
+    def scene_path(self):
+        return variants.resolve_scene(self.scene)
+
+    def elevations(self) -> tuple[float, ...]:
+        return tuple(self.sensor_elevations)
