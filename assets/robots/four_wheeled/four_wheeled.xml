@@ -23,7 +23,7 @@ contype 1 and conaffinity 3 (floor, walls and obstacles); visual geoms are group
               friction="1.2 0.005 0.0001"/>
       </default>
       <!-- 10 rad/s x 0.1 m wheel radius = 1 m/s top speed, as the two-wheeled robot. -->
-      <velocity kv="3" ctrlrange="-10 10" forcelimited="true" forcerange="-2 2"/>
+      <velocity kv="3" ctrlrange="-10 10" forcelimited="true" forcerange="-0.8 0.8"/>
     </default>
   </default>
 
@@ -38,8 +38,8 @@ contype 1 and conaffinity 3 (floor, walls and obstacles); visual geoms are group
     <body name="robot" pos="0 0 0.1" childclass="four_wheeled">
       <freejoint name="root"/>
       <camera name="follow" mode="trackcom" pos="0 -5 4.5" xyaxes="1 0 0 0 0.67 0.74" fovy="60"/>
-      <geom name="chassis" class="collision" type="box" size="0.3 0.2 0.08" pos="0 0 0.1" mass="3"/>
-      <geom name="chassis_visual" class="visual" type="mesh" mesh="shell" pos="0 0 0.1" material="chassis4"/>
+      <geom name="chassis" class="collision" type="box" size="0.3 0.2 0.08" pos="0 0 0.05" mass="3"/>
+      <geom name="chassis_visual" class="visual" type="mesh" mesh="shell" pos="0 0 0.05" material="chassis4"/>
       <geom name="mast" class="collision" type="box" size="0.03 0.03 0.17" pos="-0.1 0 0.35" mass="0.2"/>
       <geom name="mast_visual" class="visual" type="box" size="0.03 0.03 0.17" pos="-0.1 0 0.35" material="mast"/>
       <site name="sensor" pos="-0.1 0 0.4" size="0.04" rgba="1 1 1 1" group="2"/>
