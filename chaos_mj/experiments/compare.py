@@ -126,8 +126,8 @@ class EpisodeEnds(gymnasium.Wrapper):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if terminated or truncated:
-            self.reached.append(bool(terminated))
+        if terminated or truncated:  # a variant also terminates when its robot tips over
+            self.reached.append(bool(info.get("step_facts", {}).get("reached", terminated)))
         return obs, reward, terminated, truncated, info
 
 
