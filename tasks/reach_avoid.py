@@ -11,6 +11,12 @@ that range and mapped linearly onto the wheel actuators' speed range (0.5 = full
 Reward: ``goal_reward`` when the robot comes into the goal area (the episode ends there with
 discount 0), ``obstacle_penalty`` on each step the robot touches the obstacle, 0 otherwise.
 Episodes are cut after ``time_limit_steps`` control steps (discount 1).
+
+Other robots and scenes (options ``robot``, ``scene``; docs/variants.md) make 3-D variants:
+rays in the sensor site's frame with optional elevation rings, MuJoCo's contacts with any
+obstacle-group geom, spawns on the terrain checked for collisions, and episodes that end
+when the robot tips over (the ``tipped`` fact). The default robot in the default scene is
+the paper's task above, unchanged.
 """
 
 from __future__ import annotations
@@ -45,7 +51,7 @@ class ReachAvoid(ChaosTask):
     EPISODE_FACTS = (Fact("reached", counted=False, label="goal reached", success=True),
                      Fact("contact_steps", counted=True, label="touched obstacle"))
     RENDER_GEOM_GROUPS = (GOAL_GROUP, OBSTACLE_GROUP)  # seen only by the sensors otherwise
-    RENDER_CAMERAS = ("top", "follow")  # assets/scene.xml and the robot contract
+    RENDER_CAMERAS = ("top", "follow")  # the scene and robot contracts (or stand-ins)
     LAYOUT_VALUES = ("x", "y", "heading_deg", "ox", "oy")
 
     def __init__(self, config: ReachAvoidConfig, random=None):
