@@ -177,3 +177,16 @@ def test_runs_record_model_files_and_refuse_changed_ones(tmp_path, capsys, monke
         assert "model file(s) changed" in one_error_line(capsys, argv)
     assert main(["train", "--quiet", "--resume", str(run), "--episodes", "3",
                  "--allow-changed-model"]) == 0
+
+
+def test_textures_next_to_the_robot_load_and_are_recorded(tmp_path, monkeypatch):
+    import imageio.v3 as iio
+
+    (tmp_path / "bot" / "textures").mkdir(parents=True)
+    iio.imwrite(tmp_path / "bot" / "textures" / "t.png", np.full((8, 8, 3), 200, np.uint8))
+    (tmp_path / "bot" / "bot.xml").write_text(TWO.replace(
+        '<material name="chassis" rgba="0.15 0.35 0.85 1"/>',
+        '<texture name="t" type="2d" file="textures/t.png"/><material name="chassis" texture="t"/>'))
+    monkeypatch.chdir("/")
+    env = tasks.load("reach_avoid", robot=str(tmp_path / "bot"))
+    assert str(tmp_path / "bot" / "textures" / "t.png") in env.task.model_files
