@@ -190,3 +190,20 @@ def test_textures_next_to_the_robot_load_and_are_recorded(tmp_path, monkeypatch)
     monkeypatch.chdir("/")
     env = tasks.load("reach_avoid", robot=str(tmp_path / "bot"))
     assert str(tmp_path / "bot" / "textures" / "t.png") in env.task.model_files
+
+
+def test_default_cells_match_the_analytic_circle_intersection_to_1e_13():
+    from test_reach_avoid import analytic_cells
+
+    env = tasks.load("reach_avoid", seed=5)
+    rng = np.random.default_rng(5)
+    p = env.physics
+    for _ in range(100):
+        ts = env.reset()
+        for _ in range(3):
+            origin, heading = p.sensor_position()[:2], p.robot_heading()
+            np.testing.assert_allclose(ts.observation["goal"], analytic_cells(
+                origin, heading, p.goal_xy(), p.goal_radius()), rtol=0, atol=1e-13)
+            np.testing.assert_allclose(ts.observation["obstacle"], analytic_cells(
+                origin, heading, p.obstacle_xy(), p.obstacle_radius()), rtol=0, atol=1e-13)
+            ts = env.step(rng.uniform(-0.5, 0.5, 2))
