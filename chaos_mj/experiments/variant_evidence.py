@@ -25,6 +25,7 @@ VARIANTS = {
     "four_wheeled": {"robot": "four_wheeled"},
     "terrain": {"scene": "terrain"},
     "heights": {"robot": "four_wheeled", "scene": "heights", "sensor_elevations": [0, 15, -15]},
+    "terrain_four_wheeled": {"robot": "four_wheeled", "scene": "terrain"},
 }
 """Variant name -> task options of reach_avoid (each a real 3-D case; docs/variants.md)."""
 ROOT = Path("runs/variants")
@@ -67,7 +68,8 @@ def report(layouts: int) -> str:
     from chaos_mj.viz.plots import Series, learning_curves
 
     lines = ["| variant | seed | episodes | success (last 500) | mean steps (last 500) | "
-             "tipped (last 500) | frozen success (100 fresh layouts) |", "|---" * 7 + "|"]
+             "contact steps (last 500) | tipped (last 500) | "
+             f"frozen success ({layouts} fresh layouts) |", "|---" * 8 + "|"]
     for variant in VARIANTS:
         series = []
         for seed in (0, 1):
@@ -79,9 +81,10 @@ def report(layouts: int) -> str:
             success = np.mean([r["reached"] for r in last])
             steps = np.mean([r["steps"] for r in last])
             tipped = np.mean([r.get("tipped", 0) for r in last])
+            contact = np.mean([r["contact_steps"] for r in last])
             frozen = frozen_success(path, layouts)
             lines.append(f"| {variant} | {seed} | {len(metrics)} | {success:.3f} | {steps:.1f} | "
-                         f"{tipped:.3f} | {frozen:.2f} |")
+                         f"{contact:.1f} | {tipped:.3f} | {frozen:.2f} |")
             series.append(Series(f"{variant} seed {seed}", metrics, [], None))
         if series:
             learning_curves(series, ROOT / f"{variant}.png")
