@@ -9,7 +9,7 @@
 such run and writes ``runs/variants/summary.md`` (success rate and mean steps over the last
 500 episodes; frozen-policy success, learn=False, on ``--fresh`` random layouts from a
 layout seed no run trained on) and the learning curves ``runs/variants/<variant>.png``.
-``videos`` renders, per variant, seed 0's policy before and after learning on the same 3
+``videos [VARIANT ...]`` renders, per variant (default all), seed 0's policy before and after learning on the same 3
 layouts (``chaos-mj render --compare-initial``) into ``runs/variants/<variant>.mp4``.
 """
 
@@ -88,15 +88,30 @@ def report(layouts: int) -> str:
             series.append(Series(f"{variant} seed {seed}", metrics, [], None))
         if series:
             learning_curves(series, ROOT / f"{variant}.png")
+    lines += ["", "Learning curves, success rate (mean steps) per block of 500 episodes:", "",
+              "| variant | seed | " + " | ".join(f"{b + 1}-{b + 500}" for b in range(0, 3000, 500))
+              + " |", "|---|---" + "|---" * 6 + "|"]
+    for variant in VARIANTS:
+        for seed in (0, 1):
+            path = run_dir(variant, seed)
+            if not (path / "metrics.csv").is_file():
+                continue
+            metrics = read_metrics(path)
+            cells = []
+            for b in range(0, 3000, 500):
+                block = metrics[b:b + 500]
+                cells.append(f"{np.mean([r['reached'] for r in block]):.2f} "
+                             f"({np.mean([r['steps'] for r in block]):.0f})" if block else "-")
+            lines.append(f"| {variant} | {seed} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     (ROOT / "summary.md").write_text(text)
     return text
 
 
-def videos() -> None:
+def videos(names=()) -> None:
     from chaos_mj.cli import main as cli
 
-    for variant in VARIANTS:
+    for variant in names or VARIANTS:
         path = run_dir(variant, 0)
         if (path / "config.json").is_file():
             cli(["render", str(path), "--compare-initial", "--episodes", "3",
@@ -112,14 +127,15 @@ def main(argv=None) -> int:
     t.add_argument("--episodes", type=int, default=3000)
     r = sub.add_parser("report")
     r.add_argument("--fresh", type=int, default=100)
-    sub.add_parser("videos")
+    v = sub.add_parser("videos")
+    v.add_argument("variants", nargs="*", choices=sorted(VARIANTS) + [[]], default=[])
     args = parser.parse_args(argv)
     if args.what == "train":
         print(train_variant(args.variant, args.seed, args.episodes))
     elif args.what == "report":
         print(report(args.fresh), end="")
     else:
-        videos()
+        videos(args.variants)
     return 0
 
 
