@@ -50,7 +50,22 @@ def train_variant(variant: str, seed: int, episodes: int) -> Path:
 
 
 def frozen_success(path: Path, layouts: int) -> float:
-    """Success of the run's last checkpoint with learning off on fresh random layouts."""
+    """Success of the run's last checkpoint with learning off on fresh random layouts
+    (kept in the run's frozen.json, keyed by checkpoint and layout count)."""
+    import json
+
+    from chaos_mj.training import checkpoints
+
+    key = f"{checkpoints.latest(path / 'checkpoints').name}:{layouts}"
+    cache = path / "frozen.json"
+    saved = json.loads(cache.read_text()) if cache.is_file() else {}
+    if key not in saved:
+        saved[key] = _frozen_success(path, layouts)
+        cache.write_text(json.dumps(saved, indent=1) + "\n")
+    return saved[key]
+
+
+def _frozen_success(path: Path, layouts: int) -> float:
     from chaos_mj import tasks
     from chaos_mj.training import load_agent
     from chaos_mj.training.episode import run_episode
