@@ -11,14 +11,20 @@ that range and mapped linearly onto the wheel actuators' speed range (0.5 = full
 Reward: ``goal_reward`` when the robot comes into the goal area (the episode ends there with
 discount 0), ``obstacle_penalty`` on each step the robot touches the obstacle, 0 otherwise.
 Episodes are cut after ``time_limit_steps`` control steps (discount 1).
+
+Other robots and scenes (options ``robot``, ``scene``; docs/variants.md) make 3-D variants:
+rays in the sensor site's frame with optional elevation rings, MuJoCo's contacts with any
+obstacle-group geom, spawns on the terrain checked for collisions, and episodes that end
+when the robot tips over (the ``tipped`` fact). The default robot in the default scene is
+the paper's task above, unchanged.
 """
 
 from __future__ import annotations
 
 import collections
-import dataclasses
 import math
 
+import mujoco as mj
 import numpy as np
 from dm_control.rl import control
 from dm_control.utils import containers
@@ -29,108 +35,14 @@ from chaos_mj.tasks.arena import (  # noqa: F401 (Physics & co. are part of this
     CONTACT_TOLERANCE, GOAL_GROUP, OBSTACLE_GROUP, Physics, heading_of, load_physics,
     site_position,
 )
+from chaos_mj.tasks import placement, variants
 from chaos_mj.tasks.errors import TaskError
+from chaos_mj.tasks.reach_avoid_config import FIELD_HALF_SIZE, ReachAvoidConfig  # noqa: F401
 from chaos_mj.tasks.vision import OmniVision
 
 SUITE = containers.TaggedTasks()
 
-FIELD_HALF_SIZE = 10.0  # walls' inner faces, fixed by assets/scene.xml
 ACTION_LIMIT = 0.5
-
-
-@dataclasses.dataclass(frozen=True)
-class ReachAvoidConfig:
-    """Options of the reach-avoid task; each is a keyword of ``tasks.load("reach_avoid")``."""
-
-    goal_reward: float = 0.8
-    """Reward on the step the robot comes into the goal area (the episode ends)."""
-    obstacle_penalty: float = -0.1
-    """Reward on each step the robot touches the obstacle (a small negative number)."""
-    goal_position: tuple[float, float] = (0.0, 8.0)
-    """Centre of the goal disc, in the field frame."""
-    goal_radius: float = 1.0
-    """Radius of the goal disc."""
-    obstacle_radius: float = 1.5
-    """Radius of the obstacle cylinder."""
-    reach_distance: float | None = None
-    """Robot-centre-to-goal-centre distance that counts as reaching the goal; None means
-    goal_radius + robot radius, i.e. the robot's disc touches the goal disc."""
-    time_limit_steps: int = 1000
-    """Control steps before an episode is cut (discount 1 at the cut)."""
-    control_timestep: float = 0.2
-    """Seconds of simulated time per control step (10 physics steps of 0.02 s). The robot's
-    wheels reach a new command within one step (README "The task")."""
-    n_cells: int = 72
-    """Cells per visual sensor (360 / n_cells degrees each)."""
-    rays_per_cell: int = 3
-    """Rays cast across each cell; 3 keeps rays 1.67 degrees apart, so a goal of radius 1
-    seen from the far corner (about 4 degrees wide) is never missed."""
-    sensor_range: float = 30.0
-    """Distance at which a cell's closeness falls to 0 (longer than the field's diagonal)."""
-    spawn_clearance: float = 0.2
-    """Extra free distance between robot, goal, obstacle and walls when placing them."""
-    robot_xml: str | None = None
-    """Path to a robot MJCF keeping the robot contract (assets/two_wheeled.xml); None for the
-    default two-wheeled robot."""
-
-    @classmethod
-    def from_options(cls, **options) -> "ReachAvoidConfig":
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(options) - names)
-        if unknown:
-            raise TaskError(f"unknown reach_avoid option(s) {', '.join(unknown)}; "
-                            f"valid options: {', '.join(sorted(names))}")
-        config = cls(**options)
-        config.validate()
-        return config
-
-    def validate(self) -> None:
-        def number(name, positive=False, integer=False):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or (
-                    integer and not isinstance(value, int)):
-                kind = "an integer" if integer else "a number"
-                raise TaskError(f"reach_avoid option {name} must be {kind}, got {value!r}")
-            if not math.isfinite(value) or (positive and value <= 0):
-                raise TaskError(f"reach_avoid option {name} must be "
-                                f"{'positive and ' if positive else ''}finite, got {value!r}")
-
-        for name in ("goal_reward", "obstacle_penalty"):
-            number(name)
-        for name in ("goal_radius", "obstacle_radius", "control_timestep", "sensor_range"):
-            number(name, positive=True)
-        for name in ("time_limit_steps", "n_cells", "rays_per_cell"):
-            number(name, positive=True, integer=True)
-        limits = {"control_timestep": 10.0, "time_limit_steps": 1_000_000, "n_cells": 3600,
-                  "rays_per_cell": 100, "sensor_range": 1e4, "goal_radius": FIELD_HALF_SIZE}
-        for name, limit in limits.items():  # beyond these the model or the arrays blow up
-            if getattr(self, name) > limit:
-                raise TaskError(f"reach_avoid option {name} must be <= {limit:g}, "
-                                f"got {getattr(self, name)!r}")
-        number("spawn_clearance")
-        if self.spawn_clearance < 0:
-            raise TaskError("reach_avoid option spawn_clearance must be >= 0")
-        if self.robot_xml is not None and not isinstance(self.robot_xml, str):
-            raise TaskError(f"reach_avoid option robot_xml must be a path (a string), "
-                            f"got {self.robot_xml!r}")
-        if self.reach_distance is not None:
-            number("reach_distance", positive=True)
-        try:
-            gx, gy = (float(v) for v in self.goal_position)
-        except (TypeError, ValueError):
-            raise TaskError(f"reach_avoid option goal_position must be two numbers, "
-                            f"got {self.goal_position!r}") from None
-        limit = FIELD_HALF_SIZE - self.goal_radius
-        if not (abs(gx) <= limit and abs(gy) <= limit):
-            raise TaskError(f"goal_position {self.goal_position!r} puts the goal outside the "
-                            f"field (|x|, |y| <= {limit:g})")
-        if self.obstacle_radius >= FIELD_HALF_SIZE / 2:
-            raise TaskError(f"obstacle_radius {self.obstacle_radius!r} leaves no room in the field")
-        # Room for the robot (radius <= 0.5 by the robot contract) and the obstacle with this
-        # clearance on each side: past this no layout can be placed.
-        if 2 * self.obstacle_radius + 4 * self.spawn_clearance + 1.0 > 2 * FIELD_HALF_SIZE:
-            raise TaskError(f"reach_avoid option spawn_clearance {self.spawn_clearance!r} leaves "
-                            "no room to place the robot and the obstacle in the field")
 
 
 class ReachAvoid(ChaosTask):
@@ -139,7 +51,7 @@ class ReachAvoid(ChaosTask):
     EPISODE_FACTS = (Fact("reached", counted=False, label="goal reached", success=True),
                      Fact("contact_steps", counted=True, label="touched obstacle"))
     RENDER_GEOM_GROUPS = (GOAL_GROUP, OBSTACLE_GROUP)  # seen only by the sensors otherwise
-    RENDER_CAMERAS = ("top", "follow")  # assets/scene.xml and the robot contract
+    RENDER_CAMERAS = ("top", "follow")  # the scene and robot contracts (or stand-ins)
     LAYOUT_VALUES = ("x", "y", "heading_deg", "ox", "oy")
 
     def __init__(self, config: ReachAvoidConfig, random=None):
@@ -151,6 +63,14 @@ class ReachAvoid(ChaosTask):
         self._vision: OmniVision | None = None
         self._reached = False
         self._contact = False
+        self._tipped = False
+        robot, scene = config.robot_path(), config.scene_path()
+        self.paper_arena = variants.is_default(robot, scene)
+        """The default robot in the default scene: the paper's exact, flat, 2-D path."""
+        self.sensor_frame = config.sensor_frame or ("heading" if self.paper_arena else "site")
+        if not self.paper_arena:  # a variant can tip over: one more metrics column
+            self.EPISODE_FACTS = ReachAvoid.EPISODE_FACTS + (
+                Fact("tipped", counted=False, label="tipped over"),)
 
     # Set-up that needs the model and data, done once per physics: the per-step code below
     # then reads raw MuJoCo arrays, because it runs on every control step of every episode.
@@ -160,11 +80,22 @@ class ReachAvoid(ChaosTask):
         self._vision = OmniVision(
             model.ptr, body_exclude=ids["robot"],
             geom_groups=(GOAL_GROUP, OBSTACLE_GROUP), n_cells=self.config.n_cells,
-            rays_per_cell=self.config.rays_per_cell, sensor_range=self.config.sensor_range)
-        self._actuators = [model.name2id("left", "actuator"), model.name2id("right", "actuator")]
+            rays_per_cell=self.config.rays_per_cell, sensor_range=self.config.sensor_range,
+            elevations_deg=self.config.elevations())
+        # The drive groups (robot contract): every left* actuator takes the left command.
+        self._actuators = list(physics.drive.left + physics.drive.right)
+        self._n_left = len(physics.drive.left)
         low, high = model.actuator_ctrlrange[self._actuators].T
         self._ctrl_mid = ((low + high) / 2).tolist()
         self._ctrl_gain = ((high - low) / (2 * ACTION_LIMIT)).tolist()
+        self._tip_cos = math.cos(math.radians(self.config.tip_angle))
+        self._sensor_quat = model.ptr.site_quat[ids["sensor"]]
+        self._quat = np.zeros(4)
+        self._xmat = np.zeros(9)
+        self._physics = physics
+        self._disc = self.paper_arena and physics.contact_test == "disc"
+        self._two_actuators = len(self._actuators) == 2
+        self._heading_frame = self.sensor_frame == "heading"
         robot_radius = physics.robot_radius()
         self._reach = (self.config.reach_distance if self.config.reach_distance is not None
                        else self.config.goal_radius + robot_radius)
@@ -200,19 +131,36 @@ class ReachAvoid(ChaosTask):
 
     def initialize_episode(self, physics: Physics) -> None:
         self._ensure_bound(physics)
-        layout = self.fixed_layout if self.fixed_layout is not None else self.sample_layout(physics)
-        physics.set_layout(layout, goal_xy=self.config.goal_position)
+        if self.paper_arena:
+            layout = (self.fixed_layout if self.fixed_layout is not None
+                      else self.sample_layout(physics))
+            physics.set_layout(layout, goal_xy=self.config.goal_position)
+        else:
+            layout = self._place_on_terrain(physics)
         self.last_layout = layout
         self._reached = False
         self._contact = False
+        self._tipped = False
         super().initialize_episode(physics)
+
+    def _place_on_terrain(self, physics: Physics) -> Layout:
+        """A layout lifted onto the terrain whose robot touches no scene geom (MuJoCo's
+        contacts after mj_forward); a fixed layout is placed as it is."""
+        if self.fixed_layout is not None:
+            placement.place(physics, self.fixed_layout, self.config.goal_position)
+            return self.fixed_layout
+        for _ in range(1000):
+            layout = self.sample_layout(physics)
+            if placement.place(physics, layout, self.config.goal_position):
+                return layout
+        raise TaskError("could not place the robot free of the scene's geoms in 1000 tries")
 
     def action_spec(self, physics):
         return specs.BoundedArray(shape=(2,), dtype=np.float64, minimum=[-ACTION_LIMIT] * 2,
                                   maximum=[ACTION_LIMIT] * 2, name="wheel_commands")
 
     def observation_spec(self, physics):
-        n = self.config.n_cells
+        n = self.config.n_cells * len(self.config.elevations())  # ring-major
         return collections.OrderedDict(
             goal=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="goal"),
             obstacle=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="obstacle"))
@@ -231,8 +179,13 @@ class ReachAvoid(ChaosTask):
         left = min(max(left, -ACTION_LIMIT), ACTION_LIMIT)
         right = min(max(right, -ACTION_LIMIT), ACTION_LIMIT)
         ctrl = physics.data.ctrl
-        ctrl[self._actuators[0]] = self._ctrl_mid[0] + self._ctrl_gain[0] * left
-        ctrl[self._actuators[1]] = self._ctrl_mid[1] + self._ctrl_gain[1] * right
+        if self._two_actuators:
+            ctrl[self._actuators[0]] = self._ctrl_mid[0] + self._ctrl_gain[0] * left
+            ctrl[self._actuators[1]] = self._ctrl_mid[1] + self._ctrl_gain[1] * right
+            return
+        for i, actuator in enumerate(self._actuators):
+            command = left if i < self._n_left else right
+            ctrl[actuator] = self._ctrl_mid[i] + self._ctrl_gain[i] * command
 
     def after_step(self, physics: Physics) -> None:
         self._ensure_bound(physics)
@@ -240,15 +193,25 @@ class ReachAvoid(ChaosTask):
         goal, obstacle = self._goal_pos, self._obstacle_pos
         # Same conditions as Physics.goal_distance() / obstacle_contact(), inlined.
         self._reached = math.hypot(x - goal[0], y - goal[1]) <= self._reach
-        self._contact = math.hypot(x - obstacle[0], y - obstacle[1]) <= self._contact_reach
+        if self._disc:
+            self._contact = math.hypot(x - obstacle[0], y - obstacle[1]) <= self._contact_reach
+            return
+        self._contact = (self._physics.touched_obstacle if self._physics.contact_test == "contacts"
+                         else self._physics.obstacle_contact())
+        if not self.paper_arena:
+            qx, qy = self._root_qpos[4], self._root_qpos[5]
+            self._tipped = 1.0 - 2.0 * (qx * qx + qy * qy) < self._tip_cos  # cos(tilt)
 
     @property
     def reached_goal(self) -> bool:
         return self._reached
 
-    def step_facts(self) -> tuple[bool, bool]:
-        """(reached, touching the obstacle) after the latest step: EPISODE_FACTS' values."""
-        return self._reached, self._contact
+    def step_facts(self) -> tuple:
+        """(reached, touching an obstacle[, tipped over]) after the latest step:
+        EPISODE_FACTS' values."""
+        if self.paper_arena:
+            return self._reached, self._contact
+        return self._reached, self._contact, self._tipped
 
     @property
     def time_limit_steps(self) -> int:
@@ -295,7 +258,12 @@ class ReachAvoid(ChaosTask):
     def get_observation(self, physics: Physics):
         root = self._root_qpos
         origin = site_position(root, self._sensor_offset, self._sensor_origin)
-        cells = self._vision.read(self._bound[1], origin, heading_of(root))
+        if self._heading_frame:
+            cells = self._vision.read(self._bound[1], origin, heading_of(root))
+        else:  # the site's frame: the root's rotation times the site's own
+            mj.mju_mulQuat(self._quat, root[3:7], self._sensor_quat)
+            mj.mju_quat2Mat(self._xmat, self._quat)
+            cells = self._vision.read_frame(self._bound[1], origin, self._xmat)
         return collections.OrderedDict(goal=cells[0], obstacle=cells[1])
 
     def get_reward(self, physics: Physics) -> float:
@@ -304,7 +272,7 @@ class ReachAvoid(ChaosTask):
         return self.config.obstacle_penalty if self._contact else 0.0
 
     def get_termination(self, physics: Physics):
-        return 0.0 if self._reached else None
+        return 0.0 if (self._reached or self._tipped) else None
 
 
 def environment(task_class=None, random=None, environment_kwargs=None,
@@ -314,6 +282,7 @@ def environment(task_class=None, random=None, environment_kwargs=None,
     config = ReachAvoidConfig.from_options(**options)
     physics = load_physics(config)
     task = (task_class or ReachAvoid)(config, random=random)
+    task.model_files = dict(physics.model_files)
     n_sub_steps = round(config.control_timestep / physics.timestep())
     if n_sub_steps < 1 or abs(n_sub_steps * physics.timestep() - config.control_timestep) > 1e-9:
         raise TaskError(f"control_timestep {config.control_timestep} must be a multiple of the "

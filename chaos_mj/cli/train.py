@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from chaos_mj.cli import _variant_flags
 from chaos_mj.errors import UserError
 from chaos_mj.training.config import parse_assignments  # noqa: F401 (the commands' parser)
 
@@ -25,6 +26,7 @@ def add_arguments(parser):
     parser.add_argument("--task-option", dest="task_options", action="append", default=[],
                         metavar="NAME=VALUE", help="task option, e.g. obstacle_radius=2 "
                         "(repeatable; reach_avoid's: " + ", ".join(_task_option_names()) + ")")
+    _variant_flags.add(parser, allow_changed=True)
     parser.add_argument("--config", type=Path, metavar="FILE",
                         help="JSON file with run fields (task, agent, preset, agent_options, ...)")
     parser.add_argument("--episodes", type=int, help="episodes to train (default 5000)")
@@ -49,7 +51,7 @@ def _task_option_names() -> list[str]:
     from pathlib import Path
 
     tasks_dir = Path(importlib.util.find_spec("chaos_mj.tasks").origin).parent  # not imported
-    tree = ast.parse((tasks_dir / "reach_avoid.py").read_text())
+    tree = ast.parse((tasks_dir / "reach_avoid_config.py").read_text())
     config = next(node for node in tree.body
                   if isinstance(node, ast.ClassDef) and node.name == "ReachAvoidConfig")
     return [stmt.target.id for stmt in config.body if isinstance(stmt, ast.AnnAssign)]
@@ -71,10 +73,11 @@ def run(args) -> int:
     from chaos_mj.training import RunConfig, RunDirectory, default_run_dir, train
 
     if args.resume is not None:
-        if args.run_dir or args.config or args.agent_options or args.task_options:
+        if (args.run_dir or args.config or args.agent_options or args.task_options
+                or _variant_flags.options(args)):
             raise UserError("--resume takes the run's saved config; only --episodes may change")
         result = train(None, args.resume, resume=True, progress=not args.quiet,
-                       episodes=args.episodes)
+                       episodes=args.episodes, allow_changed_model=args.allow_changed_model)
     else:
         fields = _from_file(args.config) if args.config else {}
         cli = {"task": args.task, "agent": args.agent, "preset": args.preset}
@@ -88,6 +91,7 @@ def run(args) -> int:
                 raise UserError(f"config file {args.config}: {name} must be a mapping of "
                                 f"NAME: VALUE, got {fields[name]!r}")
             fields[name].update(parse_assignments(items, flag))
+        fields["task_options"].update(_variant_flags.options(args))
         for name in ("episodes", "seed", "checkpoint_every", "max_env_steps"):
             if getattr(args, name) is not None:
                 fields[name] = getattr(args, name)
