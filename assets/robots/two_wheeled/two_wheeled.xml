@@ -1,16 +1,10 @@
 <!-- A two-wheeled differential-drive robot, Menagerie style.
 
-Robot contract (what the reach_avoid arena and task rely on; a robot variant must keep it):
-  - body "robot" with a free joint "root": the robot's pose is this body's pose,
-    its heading is the body's x axis;
-  - geom "chassis": a cylinder (or sphere) whose size[0] is the robot's radius;
-  - site "sensor": where the two omnidirectional visual sensors sit (rays are cast
-    horizontally from it);
-  - actuators "left" and "right": wheel-speed (velocity) actuators; the task maps an
-    action in [-0.5, 0.5] linearly onto each actuator's ctrlrange;
-  - camera "follow": a camera that moves with the robot;
-  - no geom in groups 4 (goal) or 5 (obstacle); collision geoms have contype 1 and
-    conaffinity 3 so they touch the floor, the walls and the obstacle (contype 2).
+The robot contract (what the reach_avoid task checks at load; every robot must keep it)
+is stated in README.md beside this file and in docs/variants.md: body "robot" with a free
+joint "root", site "sensor", velocity actuators named left*/right* on hinge wheel joints with
+a well-ordered ctrlrange, collision geoms that touch the floor, walls and obstacles, no geom
+in groups 4 (goal) or 5 (obstacle), and a "follow" camera (a stand-in is made otherwise).
 -->
 <mujoco model="two_wheeled">
   <compiler angle="radian"/>
