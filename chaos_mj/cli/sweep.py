@@ -13,7 +13,6 @@ or only re-aggregates it when it is finished.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from chaos_mj.errors import UserError
@@ -73,15 +72,9 @@ def sweep_data(args) -> dict:
 
 
 def _read_file(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise UserError(f"sweep file {path} does not exist") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise UserError(f"sweep file {path} is not valid JSON ({exc})") from None
-    if not isinstance(data, dict):
-        raise UserError(f"sweep file {path} must hold a JSON object")
-    return data
+    from chaos_mj.training.config import read_json_object
+
+    return read_json_object(path, "sweep file")
 
 
 def run(args) -> int:

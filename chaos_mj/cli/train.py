@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from chaos_mj.cli import _variant_flags
 from chaos_mj.errors import UserError
-from chaos_mj.training.config import parse_assignments  # noqa: F401 (the commands' parser)
+from chaos_mj.training.config import parse_assignments, read_json_object  # noqa: F401
 
 NAME = "train"
 HELP = "train a learner on a task; writes config, metrics, checkpoints and the learning curve"
@@ -58,14 +57,7 @@ def _task_option_names() -> list[str]:
 
 
 def _from_file(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise UserError(f"config file {path} does not exist") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise UserError(f"config file {path} is not valid JSON ({exc})") from None
-    if not isinstance(data, dict):
-        raise UserError(f"config file {path} must hold a JSON object of run fields")
+    data = read_json_object(path, "config file")
     return data.get("run", data)  # a run's own config.json works too
 
 

@@ -123,3 +123,16 @@ def parse_assignments(items: list[str], what: str) -> dict:
             value = text
         out[name.strip()] = value
     return out
+
+
+def read_json_object(path: Path, what: str) -> dict:
+    """The JSON object in file `path` (`what` names it in the one-line error otherwise)."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise UserError(f"{what} {path} does not exist") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise UserError(f"{what} {path} is not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise UserError(f"{what} {path} must hold a JSON object")
+    return data
