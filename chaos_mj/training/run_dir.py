@@ -128,7 +128,10 @@ class RunDirectory:
 
     def success_column(self) -> str | None:
         """The metrics column of the task's success fact (None if it has none)."""
-        return next((fact[0] for fact in self.facts() if len(fact) > 3 and fact[3]), None)
+        from chaos_mj.tasks.base import Fact, success_fact  # the task's one rule for it
+
+        fact = success_fact(tuple(Fact(*f) for f in self.facts()))
+        return None if fact is None else fact.column
 
     # ------------------------------------------------------------------ metrics.csv
     def read_metrics(self) -> list[dict]:
