@@ -4,7 +4,7 @@ Warm-up: the measurement starts from the learner's current state (weights and hi
 on a copy. In each case the copy first acts `warmup_steps` (default 10) steps into the layout
 with learn=False, so that the hidden state is the one the network has while it drives in
 this layout rather than a state left over from the end of its last training episode. The
-robot moves at most 1.5 m in 10 steps, so it can neither reach the goal nor lose sight of
+robot moves at most 2 m in 10 steps (0.2 m a step at full speed), so it can neither reach the goal nor lose sight of
 the layout.
 """
 
