@@ -64,6 +64,7 @@ class ReachAvoid(ChaosTask):
         self._reached = False
         self._contact = False
         self._tipped = False
+        self._cell_order = None  # set with the physics in _bind
         robot, scene = config.robot_path(), config.scene_path()
         self.paper_arena = variants.is_default(robot, scene)
         """The default robot in the default scene: the paper's exact, flat, 2-D path."""
@@ -106,6 +107,7 @@ class ReachAvoid(ChaosTask):
         self._sensor_offset = model.ptr.site_pos[ids["sensor"]]
         self._sensor_origin = np.zeros(3)
         self._bound = (model.ptr, data.ptr)
+        self._cell_order = self.config.cell_order()  # mirrored or turned sensors
 
     def _ensure_bound(self, physics):
         if self._vision is None or self._bound != (physics.model.ptr, physics.data.ptr):
@@ -178,6 +180,8 @@ class ReachAvoid(ChaosTask):
         # Out-of-range commands are clipped to the actor's output range, as documented.
         left = min(max(left, -ACTION_LIMIT), ACTION_LIMIT)
         right = min(max(right, -ACTION_LIMIT), ACTION_LIMIT)
+        if self.config.swap_wheels:
+            left, right = right, left
         ctrl = physics.data.ctrl
         if self._two_actuators:
             ctrl[self._actuators[0]] = self._ctrl_mid[0] + self._ctrl_gain[0] * left
@@ -264,6 +268,8 @@ class ReachAvoid(ChaosTask):
             mj.mju_mulQuat(self._quat, root[3:7], self._sensor_quat)
             mj.mju_quat2Mat(self._xmat, self._quat)
             cells = self._vision.read_frame(self._bound[1], origin, self._xmat)
+        if self._cell_order is not None:
+            cells = cells[:, self._cell_order]
         return collections.OrderedDict(goal=cells[0], obstacle=cells[1])
 
     def get_reward(self, physics: Physics) -> float:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from chaos_mj.tasks import variants
 from chaos_mj.tasks.errors import TaskError
 
@@ -63,6 +65,19 @@ class ReachAvoidConfig:
     cylinder chassis; checked after the control step); "contacts": MuJoCo's contacts
     between any robot geom and any obstacle-group geom on any physics substep of the control
     step. None: "disc" for the default robot and scene, else "contacts"."""
+    swap_wheels: bool = False
+    """Environment change: the left command drives the right wheels and the right command
+    the left ones. A trained policy's turns then go the wrong way (it cannot shrug this off,
+    unlike a bigger obstacle); ``chaos-mj reproduce``'s default change."""
+    mirror_sensors: bool = False
+    """Environment change: both sensors are mirrored left-right (cell k reads what cell
+    -k mod n_cells sees, within each ring), so the goal on the left looks like the goal on the
+    right and a trained policy turns away from it."""
+    rotate_sensors: float = 0.0
+    """Environment change: both sensors turned by this many degrees counter-clockwise on the
+    robot (a multiple of 360 / n_cells), so cell k reads what cell k + rotate / cell width
+    sees (after ``mirror_sensors``). 180 mounts them back to front: a trained policy that
+    turns the goal ahead then drives away from it."""
     tip_angle: float = 45.0
     """Tilt (degrees between the robot's z axis and the vertical: roll and pitch together)
     beyond which a variant's robot has tipped over: the episode ends (discount 0) and its
@@ -121,6 +136,18 @@ class ReachAvoidConfig:
             if getattr(self, name) not in (None, *allowed):
                 raise TaskError(f"reach_avoid option {name} must be one of "
                                 f"{', '.join(allowed)}, got {getattr(self, name)!r}")
+        for name in ("swap_wheels", "mirror_sensors"):
+            if not isinstance(getattr(self, name), bool):
+                raise TaskError(f"reach_avoid option {name} must be true or false, "
+                                f"got {getattr(self, name)!r}")
+        number("rotate_sensors")
+        if abs(self.rotate_sensors) > 360 or not math.isclose(
+                self.rotate_sensors * self.n_cells / 360, round(self.rotate_sensors
+                                                                 * self.n_cells / 360),
+                abs_tol=1e-9):
+            raise TaskError(f"reach_avoid option rotate_sensors must be a multiple of the cell "
+                            f"width {360 / self.n_cells:g} degrees within [-360, 360], "
+                            f"got {self.rotate_sensors!r}")
         number("tip_angle", positive=True)
         self.robot_path()
         self.scene_path()
@@ -150,6 +177,17 @@ class ReachAvoidConfig:
 
     def scene_path(self):
         return variants.resolve_scene(self.scene)
+
+    def cell_order(self):
+        """None for the sensors as built, else the cell each observed cell reads, per ring
+        (``mirror_sensors``, then ``rotate_sensors``)."""
+        n = self.n_cells
+        shift = round(self.rotate_sensors * n / 360)
+        if not self.mirror_sensors and shift % n == 0:
+            return None
+        k = np.arange(n)
+        ring = ((-k if self.mirror_sensors else k) + shift) % n
+        return np.concatenate([r * n + ring for r in range(len(self.elevations()))])
 
     def elevations(self) -> tuple[float, ...]:
         return tuple(self.sensor_elevations)

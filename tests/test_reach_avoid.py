@@ -200,6 +200,49 @@ def test_object_at_known_bearing_lights_the_expected_cells():
         assert int(np.argmax(obstacle)) == expected_obstacle
 
 
+def test_swap_wheels_turns_a_left_command_to_the_right():
+    # The reproduction's default environment change: the same commands turn the other way.
+    for swapped, turns_left in ((False, True), (True, False)):
+        env = make_env(swap_wheels=swapped)
+        start(env, (0.0, 0.0), 0.0)
+        drive(env, [-0.5, 0.5], 5)  # a left turn on the normal robot
+        assert (env.physics.robot_heading() > 1.0) == turns_left, swapped
+        assert (env.physics.robot_heading() < -1.0) == (not turns_left), swapped
+
+
+def test_mirror_sensors_sees_the_goal_at_the_mirrored_bearing():
+    plain, mirrored = make_env(), make_env(mirror_sensors=True)
+    for heading_deg, expected_cell in [(0, 18), (30, 12), (180, 54)]:
+        a = start(plain, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(6.0, 0.0))
+        b = start(mirrored, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(6.0, 0.0))
+        assert int(np.argmax(b.observation["goal"])) == (-expected_cell) % 72
+        for name in ("goal", "obstacle"):
+            cells = np.arange(72)
+            np.testing.assert_array_equal(b.observation[name], a.observation[name][(-cells) % 72])
+    with pytest.raises(tasks.TaskError, match="mirror_sensors must be true or false"):
+        make_env(mirror_sensors="yes")
+
+
+def test_sensors_flipped_front_to_back_see_the_goal_ahead_behind():
+    # The reproduction's default change: mirrored, then turned 180 degrees, an object at
+    # bearing phi is seen at 180 - phi (left stays left).
+    plain = make_env()
+    flipped = make_env(mirror_sensors=True, rotate_sensors=180.0)
+    turned = make_env(rotate_sensors=90.0)
+    cells = np.arange(72)
+    for heading_deg in (0, 30, 180):
+        a = start(plain, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(6.0, 0.0))
+        b = start(flipped, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(6.0, 0.0))
+        c = start(turned, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(6.0, 0.0))
+        for name in ("goal", "obstacle"):
+            np.testing.assert_array_equal(b.observation[name],
+                                          a.observation[name][(36 - cells) % 72])
+            np.testing.assert_array_equal(c.observation[name],
+                                          a.observation[name][(cells + 18) % 72])
+    with pytest.raises(tasks.TaskError, match="rotate_sensors must be a multiple of the cell"):
+        make_env(rotate_sensors=7.0)
+
+
 @pytest.mark.parametrize("goal_position", [(0.0, 8.0), (8.9, 8.9)])
 def test_a_far_goal_is_detected_at_every_heading(goal_position):
     env = make_env(goal_position=goal_position)

@@ -1,5 +1,6 @@
 """`chaos-mj reproduce` and `chaos-mj plot` end to end on a tiny reproduction, and bad input."""
 
+import json
 import re
 import shutil
 
@@ -11,11 +12,12 @@ from chaos_mj.cli import main
 from chaos_mj.experiments import reproduce
 
 TINY = ["--seeds", "0", "--episodes", "6", "--change-episodes", "3",
-        "--task-option", "time_limit_steps=60", "--workers", "1"]
+        "--task-option", "time_limit_steps=60", "--frozen-layouts", "2", "--workers", "1"]
 FIGURES = ("learning_curve.png", "exploration.png", "lyapunov.png", "trajectories_seed0.png",
            "trajectories_seed1.png")
 CLAIM_KEYS = ("steps", "trajectories", "le_decreases", "le_positive", "le_positive_benettin",
-              "exploration", "saturation", "le_rises", "exploration_rises", "relearns")
+              "exploration", "saturation", "breaks", "exploration_rises", "le_rises",
+              "exploration_falls", "le_falls", "relearns", "faster_than_fresh")
 
 
 def cli(capsys, *argv):
@@ -41,8 +43,10 @@ def test_tiny_reproduction_writes_every_figure_and_the_claims_table(tiny):
     table = [line for line in report.splitlines() if re.match(r"\| \d+ \|", line)]
     assert len(table) == len(CLAIM_KEYS)
     for line in table:
-        assert line.count(" | ") == 4  # five cells: no stray pipe inside a cell
-        assert re.search(r"\*\*(all seeds|no seed|\d of 2 seeds)\*\*", line)
+        assert line.count(" | ") == 6  # seven cells: no stray pipe inside a cell
+        assert re.search(r" \| (all seeds|no seed|\d of 2 seeds) \| ", line)
+        assert re.search(r"\*\*(holds|not shown)\*\* \|$", line), line  # a verdict over seeds
+        assert re.search(r": [+-]\d+\.\d+ \[[+-]\d+\.\d+, [+-]\d+\.\d+\] [<>] ", line), line
     assert "does NOT hold" in report or "Every claim held" in report
     assert "steps" in report and "first/last" in report and "Benettin" in report
     assert not (tiny.parent / "out.partial").exists()
@@ -55,6 +59,11 @@ def test_tiny_reproduction_writes_every_figure_and_the_claims_table(tiny):
             assert [int(r.split(",")[0]) for r in rows[1:]] == [0, episodes]
             assert len((seed / phase / "metrics.csv").read_text().splitlines()) == episodes + 1
         assert (seed / "trajectories.json").is_file()
+        fresh = (seed / "fresh" / "metrics.csv").read_text().splitlines()
+        assert len(fresh) == 3 + 1 and not (seed / "fresh" / "lyapunov.csv").exists()
+        frozen = json.loads((seed / "frozen.json").read_text())
+        assert frozen["learned"]["layouts"] == frozen["changed"]["layouts"] == 2
+        assert frozen["learned"]["episode"] == 6
 
 
 def test_the_change_phase_continues_the_learned_agent_in_the_changed_task(tiny):
@@ -63,8 +72,22 @@ def test_the_change_phase_continues_the_learned_agent_in_the_changed_task(tiny):
     start = checkpoint.load(seed / "change" / "checkpoints" / "ep000000.npz").agent_state
     for name in ("W_in", "W_out", "u", "critic_w_out"):
         np.testing.assert_array_equal(start[name], learned[name], err_msg=name)
-    config = (seed / "change" / "config.json").read_text()
-    assert '"obstacle_radius": 3.0' in config and '"started_from"' in config
+    config = json.loads((seed / "change" / "config.json").read_text())
+    assert '"started_from"' in json.dumps(config)
+    for name, value in reproduce.DEFAULT_CHANGE.items():
+        assert config["run"]["task_options"][name] == value
+
+
+def test_the_fresh_agent_starts_untrained_in_the_changed_task(tiny):
+    seed = tiny / "runs" / "seed0"
+    untrained = checkpoint.load(seed / "learn" / "checkpoints" / "ep000000.npz").agent_state
+    fresh = checkpoint.load(seed / "fresh" / "checkpoints" / "ep000000.npz").agent_state
+    for name in ("W_in", "W_out", "critic_w_out"):
+        np.testing.assert_array_equal(fresh[name], untrained[name], err_msg=name)
+    config = json.loads((seed / "fresh" / "config.json").read_text())
+    assert "started_from" not in config
+    for name, value in reproduce.DEFAULT_CHANGE.items():
+        assert config["run"]["task_options"][name] == value
 
 
 def test_a_rerun_of_a_finished_reproductions_runs_skips_them(tiny, tmp_path, capsys):
@@ -76,12 +99,15 @@ def test_a_rerun_of_a_finished_reproductions_runs_skips_them(tiny, tmp_path, cap
     (staging / "report.md").unlink()
     trained = {p.relative_to(staging): p.stat().st_mtime_ns
                for p in (staging / "runs").rglob("*") if p.suffix in (".csv", ".npz")}
-    assert len(trained) == 2 * 2 * 2 + 2 * (3 + 4)  # metrics, lyapunov; the checkpoints
+    # metrics and lyapunov of learn and change, metrics of fresh; the checkpoints (fresh:
+    # its first and last)
+    assert len(trained) == 2 * (2 * 2 + 1) + 2 * (3 + 4 + 2)
     capsys.readouterr()
     assert main(["reproduce", *TINY, "--seeds", "0", "1", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "continuing the interrupted reproduction" in printed
-    assert printed.count("2 of 2 runs already finished: skipped") == 2
+    assert printed.count("4 of 4 runs already finished: skipped") == 1
+    assert printed.count("2 of 2 runs already finished: skipped") == 1
     assert "trained seed" not in printed and " episodes, success " not in printed
     assert {p: (out / p).stat().st_mtime_ns for p in trained} == trained
     assert not staging.exists()
@@ -95,7 +121,9 @@ def test_a_rerun_of_a_finished_reproductions_runs_skips_them(tiny, tmp_path, cap
     assert runs[0].startswith("seed,phase,status,episodes,success,steps,episodes_to_0.9,")
     assert [line.split(",")[:4] for line in runs[1:]] == [
         ["0", "learn", "skipped", "6"], ["0", "change", "skipped", "3"],
-        ["1", "learn", "skipped", "6"], ["1", "change", "skipped", "3"]]
+        ["0", "fresh", "skipped", "3"],
+        ["1", "learn", "skipped", "6"], ["1", "change", "skipped", "3"],
+        ["1", "fresh", "skipped", "3"]]
 
 
 def test_plot_redraws_a_runs_figures(tiny, tmp_path, capsys):
@@ -125,6 +153,7 @@ def test_an_existing_report_is_kept_without_overwrite_and_on_a_failed_run(tiny, 
     (["reproduce", "--episodes", "0"], "--episodes must be a positive integer"),
     (["reproduce", "--change-episodes", "-1"], "--change-episodes must be a positive integer"),
     (["reproduce", "--workers", "0"], "--workers must be a positive integer"),
+    (["reproduce", "--frozen-layouts", "0"], "--frozen-layouts must be a positive integer"),
     (["reproduce", "--address", "auto"], "--address needs --backend ray"),
     (["reproduce", "--seeds", "1", "1"], "--seeds must be distinct"),
     (["reproduce", "--change", "obstacle_size=2"], "unknown reach_avoid option"),

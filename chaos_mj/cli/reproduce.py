@@ -18,7 +18,7 @@ def add_arguments(parser):
                         help="episodes after the environment change (1000)")
     parser.add_argument("--change", dest="change", action="append", default=[],
                         metavar="NAME=VALUE", help="task option(s) of the changed environment "
-                        "(repeatable; default obstacle_radius=3.0)")
+                        "(repeatable; default mirror_sensors=true rotate_sensors=180)")
     parser.add_argument("--task-option", dest="task_options", action="append", default=[],
                         metavar="NAME=VALUE", help="task option of both phases (repeatable)")
     _variant_flags.add(parser)
@@ -28,6 +28,8 @@ def add_arguments(parser):
                         metavar="FIELD=VALUE", help="learner config override (repeatable)")
     parser.add_argument("--lyapunov-every", type=int, default=50,
                         help="episodes between Lyapunov measurements (50)")
+    parser.add_argument("--frozen-layouts", type=int, default=100,
+                        help="fresh layouts on which the learned policy is scored frozen (100)")
     parser.add_argument("--out", type=Path, default=Path("reproduction"),
                         help="output directory (reproduction)")
     parser.add_argument("--workers", type=int, default=2,
@@ -56,6 +58,6 @@ def run(args) -> int:
                                       **_variant_flags.options(args)},
         agent=args.agent, preset=args.preset,
         agent_options=parse_assignments(args.agent_options, "--set"),
-        lyapunov_every=args.lyapunov_every, out=args.out, workers=args.workers,
+        lyapunov_every=args.lyapunov_every, frozen_layouts=args.frozen_layouts, out=args.out, workers=args.workers,
         overwrite=args.overwrite, backend=args.backend, address=args.address))
     return 0

@@ -3,7 +3,7 @@
 Two sweeps on the sweep's runner (`chaos_mj.experiments.sweep.run_sweep`, local processes
 or Ray, `--workers` runs at once): first every seed trains `--episodes` episodes, measuring
 the Lyapunov exponent every `--lyapunov-every` episodes; then every seed's agent goes on in
-the changed environment (`--change`, default obstacle_radius=3.0) for `--change-episodes`
+the changed environment (`--change`, default `DEFAULT_CHANGE`) for `--change-episodes`
 (jobs with `start_from`: each starts from its learning run's last checkpoint). Then the
 saved checkpoints are rolled out on fixed layouts (a process pool here), the figures drawn
 and OUT/report.md written. Layout of OUT:
@@ -15,7 +15,9 @@ and OUT/report.md written. Layout of OUT:
     settings.json  timing.json    what was run; wall time per seed and phase
     runs/seed<N>/learn/           a normal run directory (+ lyapunov.csv)
     runs/seed<N>/change/          the continuation in the changed environment
+    runs/seed<N>/fresh/           a fresh agent (same seed) learning the changed task
     runs/seed<N>/trajectories.json
+    runs/seed<N>/frozen.json      the learned policy frozen on fresh layouts of both tasks
 
 Everything is built in OUT.partial and moved to OUT only once complete, so a failed or
 interrupted reproduction never destroys an earlier one; the same command again continues an
@@ -45,10 +47,15 @@ from chaos_mj.experiments.reproduce_outputs import (
 )
 from chaos_mj.training.progress import Progress
 
-DEFAULT_CHANGE = {"obstacle_radius": 3.0}
-"""Why not move the goal: the sensors are egocentric and see no walls, so a moved goal looks
-like the old task from everywhere; a bigger obstacle changes both what the robot sees and
-where it collides, so the old policy must be changed."""
+DEFAULT_CHANGE = {"mirror_sensors": True, "rotate_sensors": 180.0}
+"""Both sensors flipped front to back (mirrored, then turned half a turn: an object at
+bearing phi is seen at 180 - phi, left stays left): the learned policy, which turns the goal
+ahead, now turns it behind and drives away. Frozen, a learned policy reaches the goal on
+0.14 of fresh layouts (seed 0, 2000 episodes; 0.92 before the change). Milder changes do not
+break it: a bigger obstacle (the earlier default, radius 3) 0.83, swapped wheel commands
+0.56, mirrored sensors 0.53; harder ones leave nothing to re-learn from: sensors turned
+by 90 or 180 degrees, 0.01 and 0.00, and no goal reached in 750 episodes of re-learning
+(docs/reproduction.md, "The environment change")."""
 
 
 # ---------------------------------------------------------------------------- one seed
@@ -59,9 +66,12 @@ class SeedJob:
     """RunConfig of the learning phase."""
     change: object
     """RunConfig of the phase after the environment change."""
+    fresh: object
+    """RunConfig of a fresh agent (same seed) learning the changed task from scratch."""
     seed_dir: Path
     figure_dir: Path
     lyapunov_every: int
+    frozen_layouts: int
 
     @property
     def learn_dir(self) -> Path:
@@ -71,25 +81,30 @@ class SeedJob:
     def change_dir(self) -> Path:
         return self.seed_dir / "change"
 
+    @property
+    def change_options(self) -> dict:
+        """The task options the change sets (those of the changed task not in the learned)."""
+        return {k: v for k, v in self.change.task_options.items()
+                if self.learn.task_options.get(k) != v}
 
 
 
 def sweep_jobs(jobs: list[SeedJob]) -> tuple[list, list]:
-    """The runner's jobs of both phases: (learning runs, changed-environment runs). Each
-    has a Lyapunov and a progress hook; a changed-environment run starts from its seed's
-    learning run, so the second list runs once the first has finished."""
+    """The runner's jobs: (learning and fresh runs, changed-environment runs). Learning and
+    changed-environment runs have a Lyapunov and a progress hook, fresh runs a progress hook;
+    a changed-environment run starts from its seed's learning run, so the second list runs
+    once the first has finished."""
     from chaos_mj.analysis.closed_loop import LyapunovMonitor
     from chaos_mj.experiments.sweep import Job
 
     def phase_job(job: SeedJob, phase: str) -> Job:
-        config = job.learn if phase == "learn" else job.change
+        config = getattr(job, phase)
         name = f"seed {config.seed} {phase}"
-        return Job(config, job.seed_dir / phase,
-                   hooks=(LyapunovMonitor(config, job.lyapunov_every),
-                          Progress(name, config.episodes)),
+        lyapunov = () if phase == "fresh" else (LyapunovMonitor(config, job.lyapunov_every),)
+        return Job(config, job.seed_dir / phase, hooks=(*lyapunov, Progress(name, config.episodes)),
                    label=name, start_from=job.learn_dir if phase == "change" else None)
 
-    return ([phase_job(job, "learn") for job in jobs],
+    return ([phase_job(job, phase) for job in jobs for phase in ("learn", "fresh")],
             [phase_job(job, "change") for job in jobs])
 
 
@@ -126,14 +141,22 @@ def _ray_session(args: ReproduceSettings):
 
 
 def reproduce_seed(job: SeedJob) -> dict:
-    """The trajectory rollouts of one seed (once both its phases are trained); returns its
-    figure's name and wall time."""
+    """The rollouts of one seed once its phases are trained: the trajectories on fixed
+    layouts, and the learned policy frozen on fresh layouts of the learned and of the changed
+    task (frozen.json). Returns the trajectory figure's name and the wall time."""
+    from chaos_mj.analysis.frozen import frozen_score
+    from chaos_mj.viz import report
+
     seed = job.learn.seed
     start = time.perf_counter()
-    print(f"seed {seed} trajectories: rolling out the checkpoints on fixed layouts",
-          flush=True)
+    print(f"seed {seed} rollouts: the checkpoints on fixed layouts, the learned policy frozen "
+          f"on {job.frozen_layouts} fresh layouts of each task", flush=True)
     figure = _trajectories(seed, job.learn_dir, job.change_dir, job.seed_dir, job.figure_dir)
-    return {"seed": seed, "trajectories_s": time.perf_counter() - start,
+    frozen = {"learned": frozen_score(job.learn_dir, job.frozen_layouts).to_dict(),
+              "changed": frozen_score(job.learn_dir, job.frozen_layouts,
+                                      job.change_options).to_dict()}
+    (job.seed_dir / report.FROZEN_JSON).write_text(json.dumps(frozen, indent=2) + "\n")
+    return {"seed": seed, "rollouts_s": time.perf_counter() - start,
             "trajectory_figure": figure}
 
 
@@ -194,6 +217,9 @@ class ReproduceSettings:
     """Overrides of the preset's fields."""
     lyapunov_every: int = 50
     """Episodes between Lyapunov measurements."""
+    frozen_layouts: int = 100
+    """Fresh random layouts on which the learned policy is scored frozen (learned and
+    changed task)."""
     out: Path = Path("reproduction")
     """Output directory."""
     workers: int = 2
@@ -225,6 +251,8 @@ def _jobs(args: ReproduceSettings, staging: Path) -> list[SeedJob]:
         raise UserError(f"--workers must be a positive integer, got {args.workers}")
     if args.lyapunov_every < 1:
         raise UserError(f"--lyapunov-every must be a positive integer, got {args.lyapunov_every}")
+    if args.frozen_layouts < 1:
+        raise UserError(f"--frozen-layouts must be a positive integer, got {args.frozen_layouts}")
     from chaos_mj.experiments.sweep import check_backend
 
     check_backend(args.backend, args.workers, args.address)
@@ -240,8 +268,9 @@ def _jobs(args: ReproduceSettings, staging: Path) -> list[SeedJob]:
                             episodes=args.change_episodes,
                             checkpoint_every=_checkpoint_every(args.change_episodes),
                             **common).validate()
-        jobs.append(SeedJob(learn, changed, staging / "runs" / f"seed{seed}", staging,
-                            args.lyapunov_every))
+        fresh = dataclasses.replace(changed, checkpoint_every=changed.episodes)
+        jobs.append(SeedJob(learn, changed, fresh, staging / "runs" / f"seed{seed}", staging,
+                            args.lyapunov_every, args.frozen_layouts))
     for config in (jobs[0].learn, jobs[0].change):  # bad task options fail here, not in a worker
         LyapunovSettings().validate(make_env(config).task.config.time_limit_steps)
     return jobs
@@ -290,11 +319,15 @@ def reproduce(args: ReproduceSettings) -> Path:
                  else f"Ray ({args.address or f'a local instance, {args.workers} CPUs'})")
         print(f"reproducing {len(jobs)} seed{'s' if len(jobs) > 1 else ''} on {where}: "
               f"{args.episodes} learning + {args.change_episodes} changed-environment "
-              "episodes each; a progress line every tenth of a phase", flush=True)
-        learn_runs, change_runs = sweep_jobs(jobs)
+              f"episodes each, and {args.change_episodes} of a fresh agent on the changed "
+              "task; a progress line every tenth of a phase", flush=True)
+        first_runs, change_runs = sweep_jobs(jobs)
         with _ray_session(args):
-            print(f"learning: {len(jobs)} run(s) of {args.episodes} episodes", flush=True)
-            learned = _train_phase(learn_runs, args)
+            print(f"learning: {len(jobs)} run(s) of {args.episodes} episodes, and {len(jobs)} "
+                  f"fresh agent(s) on the changed task ({args.change_episodes} episodes)",
+                  flush=True)
+            first = _train_phase(first_runs, args)
+            learned, fresh = first[0::2], first[1::2]
             print(f"environment changed ({_options_text(args.change)}): {len(jobs)} run(s) "
                   f"of {args.change_episodes} more episodes, each from its learning run",
                   flush=True)
@@ -305,10 +338,11 @@ def reproduce(args: ReproduceSettings) -> Path:
             with multiprocessing.get_context("spawn").Pool(workers) as pool:
                 results = pool.map(reproduce_seed, jobs, chunksize=1)
         results = [{"seed": r["seed"], "learn_s": a.wall_seconds, "change_s": b.wall_seconds,
-                    **{k: v for k, v in r.items() if k != "seed"}}
-                   for r, a, b in zip(results, learned, changed)]
+                    "fresh_s": c.wall_seconds, **{k: v for k, v in r.items() if k != "seed"}}
+                   for r, a, b, c in zip(results, learned, changed, fresh)]
         print("all seeds done: drawing the figures and writing the report", flush=True)
-        write_runs_csv(jobs, {"learn": learned, "change": changed}, staging / "runs.csv")
+        write_runs_csv(jobs, {"learn": learned, "change": changed, "fresh": fresh},
+                       staging / "runs.csv")
         figures = _summary_figures(jobs, staging)
         evidence = [report.read_seed(job.learn.seed, job.seed_dir) for job in jobs]
         claims = report.evaluate(evidence, figures)
@@ -323,7 +357,8 @@ def reproduce(args: ReproduceSettings) -> Path:
         raise
     _publish(staging, out)
     n = len(jobs)
-    print(f"{out / 'report.md'}: " + "; ".join(f"{c.key} {c.held}/{n}" for c in claims)
+    print(f"{out / 'report.md'}: " + "; ".join(
+        f"{c.key} {c.held}/{n} ({c.over_seeds.verdict})" for c in claims)
           + f" ({(time.perf_counter() - start) / 60:.1f} min)")
     return out / "report.md"
 

@@ -10,8 +10,9 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:  # only for annotations: reproduce imports this module
     from chaos_mj.experiments.reproduce import SeedJob
 
-PHASES = ("learn", "change")
-"""The two training phases of every seed, in order."""
+PHASES = ("learn", "change", "fresh")
+"""The training runs of every seed: learning, re-learning after the change, and a fresh agent
+on the changed task."""
 
 
 RUNS_COLUMNS = ("seed", "phase", "status", "episodes", "success", "steps", "episodes_to_0.9",
@@ -78,14 +79,14 @@ def _setup(args, jobs, results, wall: float) -> dict:
     def options(d):
         return ", ".join(f"{k}={json.dumps(v)}" for k, v in d.items())
 
-    change = {k: v for k, v in jobs[0].change.task_options.items()
-              if jobs[0].learn.task_options.get(k) != v}
+    change = jobs[0].change_options
     command = ["chaos-mj reproduce", "--seeds", *map(str, args.seeds), "--episodes",
                str(args.episodes), "--change-episodes", str(args.change_episodes)]
     command += [f"--change {k}={json.dumps(v)}" for k, v in change.items()]
     command += [f"--task-option {k}={json.dumps(v)}" for k, v in jobs[0].learn.task_options.items()]
     command += [f"--set {k}={json.dumps(v)}" for k, v in args.agent_options.items()]
-    command += ["--lyapunov-every", str(args.lyapunov_every), "--workers", str(args.workers)]
+    command += ["--lyapunov-every", str(args.lyapunov_every), "--frozen-layouts",
+                str(args.frozen_layouts), "--workers", str(args.workers)]
     if args.backend != "local":
         command += ["--backend", args.backend] + (["--address", args.address]
                                                   if args.address else [])

@@ -1,29 +1,45 @@
 """The reproduction report: each claim of the paper, the numbers of our runs, and a verdict.
 
 Everything is read from the run directories that `chaos-mj reproduce` wrote (metrics.csv,
-lyapunov.csv, trajectories.json); nothing here is hard-coded from a particular result.
-Each claim has one stated test, applied per seed; a claim "holds" on a seed when the test
-passes there, and the report says on how many of the seeds it held.
+lyapunov.csv, trajectories.json, frozen.json); nothing here is hard-coded from a result.
 
-Windows: "first"/"last" compare the means over the first and the last w episodes of a phase,
-w = min(100, episodes // 3) (at least 1); Lyapunov "start"/"end" average the first and last
-m measurements of a phase, m = min(3, measurements // 2) (at least 1).
+Each claim is one number per seed, d (a paired difference after - before, a ratio or a
+value) and a threshold. Per seed the claim holds when d is on the claimed side (for the
+rises after the environment change: beyond the scatter band of the measurements before
+it). Over the seeds it holds when the 95 % confidence interval of the mean of d lies on
+that side (`chaos_mj.analysis.over_seeds`): the scatter between seeds is accounted for,
+and every seed counts.
+
+Windows: "first"/"last" are the first and last w episodes of a phase, w = min(100,
+episodes // 3) (at least 1); Lyapunov "start"/"end" average the first and last m
+measurements of a phase, m = min(3, measurements // 2) (at least 1). After the change,
+"early" is its first quarter (episodes 1 .. C/4; Lyapunov: the measurements in it, at
+least the first one after episode 0) and "late" its last quarter; "before" is the band of
+the last BAND measurements (Lyapunov) or the last w episodes (exploration) before it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 from chaos_mj.analysis.closed_loop import read_lyapunov
+from chaos_mj.analysis.over_seeds import OverSeeds, over_seeds
+from chaos_mj.experiments.sweep.stats import episodes_to_success
 from chaos_mj.training import read_metrics
 
 TRAJECTORIES_JSON = "trajectories.json"
+FROZEN_JSON = "frozen.json"
 DECREASE = 0.9
 """'Decreases' means the later mean is below DECREASE times the earlier one."""
+BREAKS_BELOW = 0.5
+"""The change 'breaks' the learned policy when, frozen, it succeeds on fewer layouts than this."""
+BAND = 5
+"""Lyapunov measurements before the change that make its scatter band (mean +- 2 sd)."""
 
 
 # ---------------------------------------------------------------------------- evidence
@@ -38,11 +54,20 @@ class Phase:
     def window(self) -> int:
         return max(1, min(100, len(self.metrics) // 3))
 
+    def column(self, column: str) -> np.ndarray:
+        return np.array([r[column] for r in self.metrics], dtype=float)
+
     def first(self, column: str) -> float:
-        return float(np.mean([r[column] for r in self.metrics[:self.window()]]))
+        return float(np.mean(self.column(column)[:self.window()]))
 
     def last(self, column: str) -> float:
-        return float(np.mean([r[column] for r in self.metrics[-self.window():]]))
+        return float(np.mean(self.column(column)[-self.window():]))
+
+    def quarter(self, column: str, which: str) -> float:
+        """Mean of the first ("early") or last ("late") quarter of the phase's episodes."""
+        values = self.column(column)
+        q = max(1, len(values) // 4)
+        return float(np.mean(values[:q] if which == "early" else values[-q:]))
 
     def le(self, which: str, column: str = "le_closed_loop") -> float:
         rows = self.lyapunov
@@ -52,15 +77,48 @@ class Phase:
         chosen = rows[:m] if which == "start" else rows[-m:]
         return float(np.mean([r[column] for r in chosen]))
 
+    def le_quarter(self, which: str, column: str = "le_closed_loop") -> float:
+        """Mean exponent over the measurements in the first ("early") or last ("late")
+        quarter of the phase, episode 0 left out (at least one measurement)."""
+        rows = [r for r in self.lyapunov if r["episode"] > 0]
+        if not rows:
+            return float("nan")
+        q = max(1, len(self.metrics) // 4)
+        if which == "early":
+            chosen = [r for r in rows if r["episode"] <= q] or rows[:1]
+        else:
+            chosen = [r for r in rows if r["episode"] > len(self.metrics) - q] or rows[-1:]
+        return float(np.mean([r[column] for r in chosen]))
+
+    def le_band(self, column: str = "le_closed_loop") -> tuple[float, float]:
+        """(mean, sd) of the last BAND measurements (sd 0 with one)."""
+        values = np.array([r[column] for r in self.lyapunov[-BAND:]], dtype=float)
+        if values.size == 0:
+            return float("nan"), float("nan")
+        return float(values.mean()), float(values.std(ddof=1)) if values.size > 1 else 0.0
+
+    def episodes_to_success(self) -> tuple[int, bool]:
+        """(episodes to a 100-episode success of 0.9, reached?) by
+        `sweep.stats.episodes_to_success`; a phase that never gets there gives its length + 1
+        (a lower bound)."""
+        milestone = episodes_to_success(self.metrics)
+        return ((milestone.episode, True) if milestone is not None
+                else (len(self.metrics) + 1, False))
+
 
 @dataclasses.dataclass
 class SeedEvidence:
     seed: int
     learn: Phase
     change: Phase
+    fresh: Phase
+    """A fresh agent (same seed, untrained) learning the changed task from scratch."""
     trajectories: dict
     """{"before": summary, "middle": ..., "after": ..., "change_start": ..., "change_end": ...}
     with summary = analysis.summarise_trajectories(...) plus "episode"."""
+    frozen: dict
+    """{"learned": FrozenScore dict, "changed": ...}: the learned policy (last learning
+    checkpoint) frozen on fresh layouts of the original and of the changed task."""
 
 
 def read_seed(seed: int, seed_dir: Path) -> SeedEvidence:
@@ -72,7 +130,9 @@ def read_seed(seed: int, seed_dir: Path) -> SeedEvidence:
         return Phase(read_metrics(run_dir), lyapunov)
 
     trajectories = json.loads((seed_dir / TRAJECTORIES_JSON).read_text())
-    return SeedEvidence(seed, phase("learn"), phase("change"), trajectories)
+    frozen = json.loads((seed_dir / FROZEN_JSON).read_text())
+    return SeedEvidence(seed, phase("learn"), phase("change"), phase("fresh"), trajectories,
+                        frozen)
 
 
 # ---------------------------------------------------------------------------- claims
@@ -81,120 +141,178 @@ def read_seed(seed: int, seed_dir: Path) -> SeedEvidence:
 class Claim:
     key: str
     paper: str
-    """What the paper states."""
+    """What the paper (or this line of work) states."""
     test: str
-    """How we test it, in one line."""
+    """How we test it per seed, in one line."""
+    statistic: str
+    """The number d of each seed that the verdict over seeds averages."""
+    sense: str
+    """'>' or '<': the claim is d > threshold or d < threshold."""
+    threshold: float
     figure: str
     results: list[tuple[int, bool, str]] = dataclasses.field(default_factory=list)
     """(seed, held, the numbers)."""
+    values: list[float] = dataclasses.field(default_factory=list)
+    """d of each seed, in the order of `results`."""
 
     @property
     def held(self) -> int:
         return sum(ok for _, ok, _ in self.results)
 
+    @property
+    def over_seeds(self) -> OverSeeds:
+        return over_seeds(self.values, self.sense, self.threshold)
 
-def _decreased(before: float, after: float) -> bool:
-    return after < DECREASE * before
+
+CLAIMS = (
+    # key, the paper says, the test per seed, d, sense, threshold, figure
+    ("steps", "Steps to the goal decrease with learning (Fig. 6a).",
+     f"mean steps, last w / first w < {DECREASE}", "steps last w / first w", "<", DECREASE,
+     "learning_curve"),
+    ("trajectories", "Before learning the robot wanders almost randomly; after learning it "
+     "reaches the goal while avoiding the obstacle (Fig. 6b, 6c).",
+     "on the 8 fixed layouts after learning: goal reached in >= 6, in under half the mean "
+     "steps of before, obstacle touched in <= 2",
+     "layouts reached after - before learning (of 8)", ">", 0.0, "trajectories"),
+    ("le_decreases", "The Lyapunov exponent decreases gradually with learning (Fig. 6d).",
+     "one-step whole-system exponent (the paper's measure): end of learning < start",
+     "exponent end - start", "<", 0.0, "lyapunov"),
+    ("le_positive", "... but stays above 0: the chaotic property is kept (Fig. 6d).",
+     "one-step whole-system exponent (the paper's measure) at the end of learning > 0",
+     "one-step exponent at the end", ">", 0.0, "lyapunov"),
+    ("le_positive_benettin", "(same claim, tested on the largest exponent)",
+     "renormalised multi-step (Benettin) exponent at the end of learning > 0",
+     "largest exponent at the end", ">", 0.0, "lyapunov"),
+    ("exploration", "Exploration decreases by itself as learning goes on (no schedule).",
+     f"mean |output change| a step, last w / first w < {DECREASE}",
+     "|output change| last w / first w", "<", DECREASE, "exploration"),
+    ("saturation", "Hidden neurons come to sit near +-0.5 after learning.",
+     "fraction of saturated hidden units (|x| > 0.45): last w episodes > first w",
+     "saturation last w - first w", ">", 0.0, "exploration"),
+    ("breaks", "The environment change breaks the learned policy (so that it must learn "
+     "again).", f"the learned policy, frozen, on fresh layouts of the changed task: success "
+     f"< {BREAKS_BELOW}", "frozen success in the changed task", "<", BREAKS_BELOW,
+     "learning_curve"),
+    ("exploration_rises", "Exploration rises again after the change, by itself.",
+     "mean |output change| over the early quarter after the change > the band of the last w "
+     "episodes before it (mean + 2 standard errors)",
+     "|output change| early after - last w before", ">", 0.0, "exploration"),
+    ("le_rises", "When the environment changes, the Lyapunov exponent rises again "
+     "(IJCNN 2015, cited in the paper).",
+     f"mean one-step exponent over the early quarter after the change > the band of the last "
+     f"{BAND} measurements before it (mean + 2 sd)", "exponent early after - band mean", ">",
+     0.0, "lyapunov"),
+    ("exploration_falls", "... and falls again as the changed task is learned.",
+     "mean |output change|: late quarter after the change < early quarter",
+     "|output change| late - early", "<", 0.0, "exploration"),
+    ("le_falls", "... and so does the exponent.",
+     "mean one-step exponent: late quarter after the change < early quarter",
+     "exponent late - early", "<", 0.0, "lyapunov"),
+    ("relearns", "The changed task is learned again.",
+     f"after the change: mean steps of the last w episodes / the first w < {DECREASE}",
+     "steps after the change, last w / first w", "<", DECREASE, "learning_curve"),
+    ("faster_than_fresh", "Re-learning is faster than learning the changed task from "
+     "scratch (what was learned is reused).",
+     "episodes to a 100-episode success of 0.9 after the change < those of a fresh agent "
+     "(same seed) on the changed task; a run that never gets there counts its length + 1",
+     "fresh - re-learning episodes to 0.9", ">", 0.0, "learning_curve"),
+)
 
 
-def evaluate(evidence: list[SeedEvidence], figures: dict[str, str]) -> list[Claim]:
+def evaluate(evidence: list[SeedEvidence], figures: dict[str, str],
+             success_column: str = "reached") -> list[Claim]:
     """Apply every claim's test to every seed."""
-    claims = [
-        Claim("steps", "Steps to the goal decrease with learning (Fig. 6a).",
-              f"mean steps of the last w episodes < {DECREASE} x those of the first w",
-              figures["learning_curve"]),
-        Claim("trajectories", "Before learning the robot wanders almost randomly; after "
-              "learning it reaches the goal while avoiding the obstacle (Fig. 6b, 6c).",
-              "on the 8 fixed layouts after learning: goal reached in >= 6, in under half the "
-              "mean steps of before, obstacle touched in <= 2", figures["trajectories"]),
-        Claim("le_decreases", "The Lyapunov exponent decreases gradually with learning (Fig. 6d).",
-              "one-step whole-system exponent (the paper's measure): end of learning < start",
-              figures["lyapunov"]),
-        Claim("le_positive", "... but stays above 0: the chaotic property is kept (Fig. 6d).",
-              "one-step whole-system exponent (the paper's measure) at the end of learning > 0",
-              figures["lyapunov"]),
-        Claim("le_positive_benettin", "(same claim, tested on the largest exponent)",
-              "renormalised multi-step (Benettin) exponent at the end of learning > 0",
-              figures["lyapunov"]),
-        Claim("exploration", "Exploration decreases by itself as learning goes on (no schedule).",
-              f"mean |output change| a step: last w episodes < {DECREASE} x first w",
-              figures["exploration"]),
-        Claim("saturation", "Hidden neurons come to sit near +-0.5 after learning.",
-              "fraction of saturated hidden units (|x| > 0.45): last w episodes > first w",
-              figures["exploration"]),
-        Claim("le_rises", "When the environment changes, the Lyapunov exponent rises again "
-              "(IJCNN 2015, cited in the paper).",
-              "mean one-step exponent over the first half of re-learning > the end of learning",
-              figures["lyapunov"]),
-        Claim("exploration_rises", "Exploration rises again after the change (the same mechanism "
-              "as its decrease).",
-              "mean |output change|: first w episodes after the change > last w before it",
-              figures["exploration"]),
-        Claim("relearns", "The changed task is learned again.",
-              f"after the change: mean steps of the last w episodes < {DECREASE} x the first w",
-              figures["learning_curve"]),
-    ]
+    claims = [Claim(key, paper, test, statistic, sense, threshold, figures[figure])
+              for key, paper, test, statistic, sense, threshold, figure in CLAIMS]
     by_key = {c.key: c for c in claims}
     for e in evidence:
-        for key, (ok, text) in _seed_results(e).items():
-            by_key[key].results.append((e.seed, ok, text))
+        for key, (ok, value, text) in _seed_results(e, success_column).items():
+            by_key[key].results.append((e.seed, bool(ok), text))
+            by_key[key].values.append(float(value))
     return claims
 
 
-def _seed_results(e: SeedEvidence) -> dict[str, tuple[bool, str]]:
-    learn, change, trajs = e.learn, e.change, e.trajectories
+def _ratio(after: float, before: float) -> float:
+    return after / before if before > 0 else math.nan
+
+
+def _seed_results(e: SeedEvidence, success_column: str) -> dict[str, tuple[bool, float, str]]:
+    """{claim key: (held on this seed, its d, the numbers)}."""
+    learn, change, fresh, trajs = e.learn, e.change, e.fresh, e.trajectories
     wl, wc = learn.window(), change.window()
     out = {}
 
     steps0, steps1 = learn.first("steps"), learn.last("steps")
-    success0, success1 = learn.first("reached"), learn.last("reached")
-    out["steps"] = (_decreased(steps0, steps1),
-                    f"steps {steps0:.0f} -> {steps1:.0f} (first/last {wl}); success "
-                    f"{success0:.2f} -> {success1:.2f}")
+    success0, success1 = learn.first(success_column), learn.last(success_column)
+    r = _ratio(steps1, steps0)
+    out["steps"] = (r < DECREASE, r, f"steps {steps0:.0f} -> {steps1:.0f} (first/last {wl}); "
+                                     f"success {success0:.2f} -> {success1:.2f}")
 
     before, after = trajs["before"], trajs["after"]
     ok = (after["reached"] >= 6 and after["mean_steps"] < 0.5 * before["mean_steps"]
           and after["touched"] <= 2)
-    out["trajectories"] = (ok, f"goal reached {before['reached']}/8 (ep {before['episode']}) -> "
-                               f"{after['reached']}/8 (ep {after['episode']}); mean steps "
-                               f"{before['mean_steps']:.0f} -> {after['mean_steps']:.0f}; "
-                               f"obstacle touched in {before['touched']} -> {after['touched']}")
+    out["trajectories"] = (ok, after["reached"] - before["reached"],
+                           f"goal reached {before['reached']}/8 (ep {before['episode']}) -> "
+                           f"{after['reached']}/8 (ep {after['episode']}); mean steps "
+                           f"{before['mean_steps']:.0f} -> {after['mean_steps']:.0f}; "
+                           f"obstacle touched in {before['touched']} -> {after['touched']}")
 
     le0, le1 = learn.le("start"), learn.le("end")
     b0, b1 = learn.le("start", "le_benettin"), learn.le("end", "le_benettin")
-    out["le_decreases"] = (le1 < le0, f"{le0:+.3f} -> {le1:+.3f} (Benettin {b0:+.3f} -> {b1:+.3f})")
+    out["le_decreases"] = (le1 < le0, le1 - le0,
+                           f"{le0:+.3f} -> {le1:+.3f} (Benettin {b0:+.3f} -> {b1:+.3f})")
     lowest = min((r["le_closed_loop"] for r in learn.lyapunov), default=float("nan"))
-    out["le_positive"] = (le1 > 0, f"start {le0:+.3f}, end {le1:+.3f}, lowest during "
-                                   f"learning {lowest:+.3f}")
+    out["le_positive"] = (le1 > 0, le1, f"start {le0:+.3f}, end {le1:+.3f}, lowest during "
+                                        f"learning {lowest:+.3f}")
     lowest_b = min((r["le_benettin"] for r in learn.lyapunov), default=float("nan"))
-    out["le_positive_benettin"] = (b1 > 0, f"start {b0:+.3f}, end {b1:+.3f}, lowest during "
-                                           f"learning {lowest_b:+.3f}")
+    out["le_positive_benettin"] = (b1 > 0, b1, f"start {b0:+.3f}, end {b1:+.3f}, lowest "
+                                               f"during learning {lowest_b:+.3f}")
 
     ch0, ch1 = learn.first("mean_output_change"), learn.last("mean_output_change")
-    out["exploration"] = (_decreased(ch0, ch1), f"{ch0:.4f} -> {ch1:.4f}")
+    r = _ratio(ch1, ch0)
+    out["exploration"] = (r < DECREASE, r, f"{ch0:.4f} -> {ch1:.4f}")
     sat0, sat1 = learn.first("hidden_saturation"), learn.last("hidden_saturation")
-    out["saturation"] = (sat1 > sat0, f"{sat0:.3f} -> {sat1:.3f}")
+    out["saturation"] = (sat1 > sat0, sat1 - sat0, f"{sat0:.3f} -> {sat1:.3f}")
 
-    half = max(1, len(change.metrics) // 2)
-    during = [r["le_closed_loop"] for r in change.lyapunov if 0 < r["episode"] <= half] or [
-        r["le_closed_loop"] for r in change.lyapunov if r["episode"] > 0]
-    at_change = next((r["le_closed_loop"] for r in change.lyapunov if r["episode"] == 0),
-                     float("nan"))
-    le_during = float(np.mean(during)) if during else float("nan")
-    out["le_rises"] = (bool(le_during > le1),
-                       f"end of learning {le1:+.3f}; at the change {at_change:+.3f}; "
-                       f"first half of re-learning {le_during:+.3f}")
+    learned, changed = e.frozen["learned"], e.frozen["changed"]
+    out["breaks"] = (changed["success"] < BREAKS_BELOW, changed["success"],
+                     f"frozen policy of episode {learned['episode']}: success "
+                     f"{learned['success']:.2f} ({learned['mean_steps']:.0f} steps) on "
+                     f"{learned['layouts']} layouts of the learned task, "
+                     f"{changed['success']:.2f} ({changed['mean_steps']:.0f} steps) on "
+                     f"{changed['layouts']} of the changed one")
 
-    after_change = change.first("mean_output_change")
-    out["exploration_rises"] = (after_change > ch1, f"last {wl} before {ch1:.4f} -> "
-                                                    f"first {wc} after {after_change:.4f}")
+    tail = learn.column("mean_output_change")[-wl:]
+    band_top = ch1 + 2 * (tail.std(ddof=1) / math.sqrt(tail.size) if tail.size > 1 else 0.0)
+    early, late = (change.quarter("mean_output_change", w) for w in ("early", "late"))
+    out["exploration_rises"] = (early > band_top, early - ch1,
+                                f"last {wl} before {ch1:.4f} (band top {band_top:.4f}) -> "
+                                f"early after {early:.4f}")
+    out["exploration_falls"] = (late < early, late - early,
+                                f"early after {early:.4f} -> late after {late:.4f}")
+
+    band_mean, band_sd = learn.le_band()
+    le_early, le_late = change.le_quarter("early"), change.le_quarter("late")
+    out["le_rises"] = (bool(le_early > band_mean + 2 * band_sd), le_early - band_mean,
+                       f"last {min(BAND, len(learn.lyapunov))} before {band_mean:+.4f} "
+                       f"(sd {band_sd:.4f}) -> early after {le_early:+.4f}")
+    out["le_falls"] = (bool(le_late < le_early), le_late - le_early,
+                       f"early after {le_early:+.4f} -> late after {le_late:+.4f}")
 
     s0, s1 = change.first("steps"), change.last("steps")
     cs, ce = trajs["change_start"], trajs["change_end"]
-    out["relearns"] = (_decreased(s0, s1),
+    r = _ratio(s1, s0)
+    out["relearns"] = (r < DECREASE, r,
                        f"steps {s0:.0f} -> {s1:.0f} (before the change {steps1:.0f}); fixed "
-                       f"layouts: goal {cs['reached']}/8 -> {ce['reached']}/8, obstacle touched "
-                       f"in {cs['touched']} -> {ce['touched']}")
+                       f"layouts: goal {cs['reached']}/8 -> {ce['reached']}/8, obstacle "
+                       f"touched in {cs['touched']} -> {ce['touched']}")
+
+    again, again_ok = change.episodes_to_success()
+    scratch, scratch_ok = fresh.episodes_to_success()
+    out["faster_than_fresh"] = (
+        again_ok and again < scratch, scratch - again,
+        f"re-learning {again if again_ok else f'> {again - 1}'} episodes, fresh agent "
+        f"{scratch if scratch_ok else f'> {scratch - 1}'}")
     return out
 
 
@@ -208,7 +326,8 @@ def render(claims: list[Claim], setup: dict, figures: dict[str, str]) -> str:
         "",
         f"Seeds {', '.join(map(str, setup['seeds']))}; {setup['episodes']} learning episodes, "
         f"then the environment changed ({setup['change_text']}) and {setup['change_episodes']} "
-        f"more episodes of the same agent. Agent `{setup['agent']}`, preset `{setup['preset']}`"
+        f"more episodes of the same agent; beside it a fresh agent of each seed learned the "
+        f"changed task from scratch for as many episodes. Agent `{setup['agent']}`, preset `{setup['preset']}`"
         f"{', overrides ' + setup['agent_options'] if setup['agent_options'] else ''}; task "
         f"options {setup['task_text']}. Wall time {setup['wall_minutes']:.1f} min "
         f"({setup['workers']} worker(s)).",
@@ -217,25 +336,34 @@ def render(claims: list[Claim], setup: dict, figures: dict[str, str]) -> str:
         "",
         "## Claims",
         "",
-        "| # | the paper says | our test | figure | held on |",
-        "|---|---|---|---|---|",
+        "Each claim is one number d per seed; over the seeds it holds when the 95 % "
+        "confidence interval of the mean of d (Student's t, the scatter between seeds) lies "
+        "on the claimed side of the threshold.",
+        "",
+        "| # | the paper says | our test on each seed | d, over seeds: mean [95 % CI] | "
+        "figure | held on | over seeds |",
+        "|---|---|---|---|---|---|---|",
     ]
     for i, c in enumerate(claims, 1):
-        verdict = "all seeds" if c.held == n else ("no seed" if c.held == 0 else
-                                                    f"{c.held} of {n} seeds")
-        lines.append(f"| {i} | {_cell(c.paper)} | {_cell(c.test)} | "
-                     f"[{Path(c.figure).name}]({c.figure}) | **{verdict}** |")
+        held = "all seeds" if c.held == n else ("no seed" if c.held == 0 else
+                                                 f"{c.held} of {n} seeds")
+        stat = c.over_seeds
+        lines.append(f"| {i} | {_cell(c.paper)} | {_cell(c.test)} | {_cell(c.statistic)}: "
+                     f"{_cell(stat.text())} | [{Path(c.figure).name}]({c.figure}) | {held} | "
+                     f"**{stat.verdict}** |")
     lines += ["", "## Numbers per seed", ""]
     for i, c in enumerate(claims, 1):
         lines.append(f"{i}. **{c.paper}**")
         for seed, ok, text in c.results:
             lines.append(f"   - seed {seed}: {'holds' if ok else 'does NOT hold'}: {text}")
-    failed = [c for c in claims if c.held < n]
+    failed = [c for c in claims if c.over_seeds.holds is False or c.held < n]
     lines += ["", "## What did not hold", ""]
     if failed:
         for c in failed:
             seeds = [str(s) for s, ok, _ in c.results if not ok]
-            lines.append(f"- {c.paper} Not on seed(s) {', '.join(seeds)} (see the numbers above).")
+            where = f"not on seed(s) {', '.join(seeds)}" if seeds else "on every seed"
+            lines.append(f"- {c.paper} Over the seeds: {c.over_seeds.verdict} "
+                         f"({_cell(c.over_seeds.text())}); per seed {where}.")
     else:
         lines.append("Every claim held on every seed run.")
     lines += ["", "## Figures", ""]
@@ -264,6 +392,11 @@ def render(claims: list[Claim], setup: dict, figures: dict[str, str]) -> str:
         "layouts (goal at 8 bearings, obstacle just right of the straight path), drawn in the "
         "robot's starting frame.",
         f"- 'Decreases' means below {DECREASE} x the earlier value.",
+        f"- Frozen scores (`runs/seed<N>/{FROZEN_JSON}`): the last learning checkpoint acts "
+        "with learn=False on the same fresh random layouts (their own generator) of the "
+        "learned and of the changed task.",
+        "- Episodes to 0.9: the first episode whose trailing 100 episodes reached the goal in "
+        ">= 90 (a run that never gets there counts its length + 1).",
         "",
     ]
     return "\n".join(lines)
