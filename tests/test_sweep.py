@@ -501,3 +501,56 @@ def test_ray_backend_runs_start_from_jobs(ray_instance, source_run, tmp_path):
     assert outcome.status == "trained"
     assert (job.run_dir / "metrics.csv").read_bytes() == (
         source_run / "reference" / "metrics.csv").read_bytes()
+
+
+def test_sigterm_to_the_driver_stops_its_workers_with_a_checkpoint(tmp_path):
+    """`kill DRIVER` must not leave the workers training on, orphaned: the driver forwards
+    SIGTERM, each running worker checkpoints (as train() does on SIGTERM) and exits."""
+    import os
+    import signal
+    import subprocess
+
+    out = tmp_path / "sweep"
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "chaos_mj.cli", "sweep", "--seeds", "0", "1", "--episodes",
+         "100000", "--task-option", "time_limit_steps=30", "--checkpoint-every", "100000",
+         "--out", str(out), "--quiet", "--workers", "2"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    def metrics():
+        return sorted((out / "runs").glob("*/seed*/metrics.csv"))
+
+    deadline = time.time() + 120
+    while time.time() < deadline and not (len(metrics()) == 2 and all(
+            len(m.read_text().splitlines()) > 5 for m in metrics())):
+        time.sleep(0.5)
+    assert len(metrics()) == 2, "the runs did not start"
+    workers = [int(pid) for pid in subprocess.run(
+        ["pgrep", "-P", str(driver.pid)], capture_output=True, text=True).stdout.split()]
+    assert workers, "no worker processes found"
+    driver.send_signal(signal.SIGTERM)
+    _, err = driver.communicate(timeout=60)
+    assert driver.returncode == 130, err
+    assert b"sweep interrupted" in err
+    deadline = time.time() + 30
+    alive = list(workers)
+    while alive and time.time() < deadline:
+        time.sleep(0.2)
+        alive = [pid for pid in alive if _running(pid)]
+    assert not alive, f"workers still running after the driver stopped: {alive}"
+    for m in metrics():  # each run checkpointed past episode 0 on its way out
+        saved = sorted(p.name for p in (m.parent / "checkpoints").glob("ep*.npz"))
+        assert saved[-1] != "ep000000.npz", saved
+
+
+def _running(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie (exited, not yet reaped by init) is not running
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False

@@ -199,12 +199,14 @@ def _trajectories(seed, learn_dir, change_dir, seed_dir, figure_dir) -> str:
 class ReproduceSettings:
     """What `reproduce` runs (the defaults are `chaos-mj reproduce`'s)."""
 
-    seeds: tuple[int, ...] = (0, 1)
-    """Run seeds, trained in parallel."""
-    episodes: int = 3000
-    """Learning episodes per seed."""
-    change_episodes: int = 1000
-    """Episodes of the same agent after the environment change."""
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    """Run seeds, trained in parallel: 5, so that every claim gets a verdict over seeds."""
+    episodes: int = 2500
+    """Learning episodes per seed (2500 rather than 5000 keeps the default run near 30 min
+    on 2 cores; docs/reproduction.md)."""
+    change_episodes: int = 1500
+    """Episodes of the same agent after the environment change, and of the fresh agent on
+    the changed task."""
     change: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_CHANGE))
     """Task options of the changed environment (on top of `task_options`)."""
     task_options: dict = dataclasses.field(default_factory=dict)

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import os
+import signal
+import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Iterator
@@ -27,6 +31,7 @@ def _run_local(pending: list[tuple[int, Job]], workers: int) -> Iterator:
                                initializer=_handle_interrupts_in_worker)
     futures = {pool.submit(_run_in_worker, job.config, job.run_dir, worker_hooks(job)): (i, job)
                for i, job in pending}
+    restore = _forward_sigterm(pool)
     try:
         remaining = set(futures)
         while remaining:
@@ -40,6 +45,25 @@ def _run_local(pending: list[tuple[int, Job]], workers: int) -> Iterator:
         # On an interrupt the workers got SIGINT too: train() checkpoints and returns; let
         # them finish that, and start nothing new.
         pool.shutdown(wait=True, cancel_futures=True)
+        restore()
+
+
+def _forward_sigterm(pool: ProcessPoolExecutor):
+    """SIGTERM to the driver (``kill``, a scheduler's stop) reaches its workers too: a running
+    one checkpoints and stops as train() does on SIGTERM, an idle one exits; the driver then
+    stops as on Ctrl-C. Without this the driver dies alone and its workers train on,
+    orphaned. Returns the function that puts the previous handler back."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def stop(signum, frame):
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(process.pid, signal.SIGTERM)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    return lambda: signal.signal(signal.SIGTERM, previous)
 
 
 _running = False
@@ -57,7 +81,8 @@ def _run_in_worker(config: RunConfig, run_dir: Path, hooks: tuple) -> Outcome:
 
 def _handle_interrupts_in_worker() -> None:
     """Ctrl-C reaches every worker: a running one gets KeyboardInterrupt (train() then
-    checkpoints), an idle one just exits (instead of printing a traceback)."""
+    checkpoints), an idle one just exits (instead of printing a traceback). SIGTERM, which
+    the driver forwards, is handled by train() in a running worker; an idle one exits."""
     import signal
 
     def interrupt(signum, frame):
