@@ -17,7 +17,8 @@ FIGURES = ("learning_curve.png", "exploration.png", "lyapunov.png", "trajectorie
            "trajectories_seed1.png")
 CLAIM_KEYS = ("steps", "trajectories", "le_decreases", "le_positive", "le_positive_benettin",
               "exploration", "saturation", "breaks", "exploration_rises", "le_rises",
-              "exploration_falls", "le_falls", "relearns", "faster_than_fresh")
+              "largest_rises", "exploration_falls", "le_falls", "largest_falls", "relearns",
+              "faster_than_fresh")
 
 
 def cli(capsys, *argv):

@@ -202,12 +202,19 @@ CLAIMS = (
      f"mean one-step exponent over the early quarter after the change > the band of the last "
      f"{BAND} measurements before it (mean + 2 sd)", "exponent early after - band mean", ">",
      0.0, "lyapunov"),
+    ("largest_rises", "(same claim, tested on the largest exponent)",
+     f"mean largest (Benettin) exponent over the early quarter after the change > the band of "
+     f"the last {BAND} measurements before it (mean + 2 sd)",
+     "largest exponent early after - band mean", ">", 0.0, "lyapunov"),
     ("exploration_falls", "... and falls again as the changed task is learned.",
      "mean |output change|: late quarter after the change < early quarter",
      "|output change| late - early", "<", 0.0, "exploration"),
     ("le_falls", "... and so does the exponent.",
      "mean one-step exponent: late quarter after the change < early quarter",
      "exponent late - early", "<", 0.0, "lyapunov"),
+    ("largest_falls", "(same claim, tested on the largest exponent)",
+     "mean largest (Benettin) exponent: late quarter after the change < early quarter",
+     "largest exponent late - early", "<", 0.0, "lyapunov"),
     ("relearns", "The changed task is learned again.",
      f"after the change: mean steps of the last w episodes / the first w < {DECREASE}",
      "steps after the change, last w / first w", "<", DECREASE, "learning_curve"),
@@ -291,13 +298,15 @@ def _seed_results(e: SeedEvidence, success_column: str) -> dict[str, tuple[bool,
     out["exploration_falls"] = (late < early, late - early,
                                 f"early after {early:.4f} -> late after {late:.4f}")
 
-    band_mean, band_sd = learn.le_band()
-    le_early, le_late = change.le_quarter("early"), change.le_quarter("late")
-    out["le_rises"] = (bool(le_early > band_mean + 2 * band_sd), le_early - band_mean,
-                       f"last {min(BAND, len(learn.lyapunov))} before {band_mean:+.4f} "
-                       f"(sd {band_sd:.4f}) -> early after {le_early:+.4f}")
-    out["le_falls"] = (bool(le_late < le_early), le_late - le_early,
-                       f"early after {le_early:+.4f} -> late after {le_late:+.4f}")
+    for rises, falls, column in (("le_rises", "le_falls", "le_closed_loop"),
+                                 ("largest_rises", "largest_falls", "le_benettin")):
+        band_mean, band_sd = learn.le_band(column)
+        le_early, le_late = change.le_quarter("early", column), change.le_quarter("late", column)
+        out[rises] = (bool(le_early > band_mean + 2 * band_sd), le_early - band_mean,
+                      f"last {min(BAND, len(learn.lyapunov))} before {band_mean:+.4f} "
+                      f"(sd {band_sd:.4f}) -> early after {le_early:+.4f}")
+        out[falls] = (bool(le_late < le_early), le_late - le_early,
+                      f"early after {le_early:+.4f} -> late after {le_late:+.4f}")
 
     s0, s1 = change.first("steps"), change.last("steps")
     cs, ce = trajs["change_start"], trajs["change_end"]
