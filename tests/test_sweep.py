@@ -511,8 +511,8 @@ def test_sigterm_to_the_driver_stops_its_workers_with_a_checkpoint(tmp_path):
     import subprocess
 
     out = tmp_path / "sweep"
-    driver = subprocess.Popen(
-        [sys.executable, "-m", "chaos_mj.cli", "sweep", "--seeds", "0", "1", "--episodes",
+    driver = subprocess.Popen(  # 4 runs on 2 workers: the pool has queued more than it runs
+        [sys.executable, "-m", "chaos_mj.cli", "sweep", "--seeds", "0", "1", "2", "3", "--episodes",
          "100000", "--task-option", "time_limit_steps=30", "--checkpoint-every", "100000",
          "--out", str(out), "--quiet", "--workers", "2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -540,6 +540,8 @@ def test_sigterm_to_the_driver_stops_its_workers_with_a_checkpoint(tmp_path):
     for m in metrics():  # each run checkpointed past episode 0 on its way out
         saved = sorted(p.name for p in (m.parent / "checkpoints").glob("ep*.npz"))
         assert saved[-1] != "ep000000.npz", saved
+    # and the queued runs were not started once the sweep was stopped
+    assert sorted(p.parent.name for p in metrics()) == ["seed0", "seed1"]
 
 
 def _running(pid: int) -> bool:

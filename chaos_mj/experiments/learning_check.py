@@ -1,6 +1,6 @@
 """Does every seed learn, and how chaotic does it stay? The checks of a finished sweep.
 
-    python scripts/learning_check.py SWEEP_OUT [--layouts 200] [--lyapunov-every 0]
+    python scripts/learning_check.py SWEEP_OUT [SWEEP_OUT ...] [--layouts 200] [--lyapunov-every 0]
                                      [--episodes N] [--workers 2] [--json FILE]
 
 For every run of a `chaos-mj sweep` output (SWEEP_OUT/runs/<configuration>/seed<N>), on
@@ -123,7 +123,7 @@ def table(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("sweep_out", type=Path)
+    parser.add_argument("sweep_out", type=Path, nargs="+")
     parser.add_argument("--layouts", type=int, default=200)
     parser.add_argument("--lyapunov-every", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=None,
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
                      "--lyapunov-every >= 0")
     try:
         jobs = [(str(d), args.layouts, args.lyapunov_every, args.episodes)
-                for d in run_dirs(args.sweep_out)]
+                for out in args.sweep_out for d in run_dirs(out)]
         with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
             rows = pool.map(check_run, jobs, chunksize=1)
     except UserError as exc:

@@ -68,15 +68,22 @@ def _forward_sigterm(pool: ProcessPoolExecutor):
 
 _running = False
 """In a local worker: whether it is inside a run (see `_handle_interrupts_in_worker`)."""
+_stopped = False
+"""In a local worker: a run of it was interrupted (Ctrl-C, SIGTERM), so the sweep is
+stopping: the jobs the pool had already queued for it are not started."""
 
 
 def _run_in_worker(config: RunConfig, run_dir: Path, hooks: tuple) -> Outcome:
-    global _running
+    global _running, _stopped
+    if _stopped:
+        return Outcome(str(run_dir), "interrupted", reason="not started: the sweep was stopped")
     _running = True
     try:
-        return run_one(config, run_dir, hooks)
+        outcome = run_one(config, run_dir, hooks)
     finally:
         _running = False
+    _stopped = outcome.status == "interrupted"
+    return outcome
 
 
 def _handle_interrupts_in_worker() -> None:
