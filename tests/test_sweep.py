@@ -445,17 +445,19 @@ def test_reproduce_compare_and_seeds_report_episodes_to_success(tmp_path, capsys
     seed_dir = tmp_path / "runs" / "seed0"
     learn = synthetic_run(seed_dir / "learn", [0] * 20 + [1] * 130)       # at episode 110
     change = synthetic_run(seed_dir / "change", [0] * 30 + [1] * 120)     # at episode 120
-    assert learn.episode == 110 and change.episode == 120
+    fresh = synthetic_run(seed_dir / "fresh", [0] * 40 + [1] * 110)       # at episode 130
+    assert learn.episode == 110 and change.episode == 120 and fresh.episode == 130
 
     # reproduce: runs.csv, per seed and phase.
-    job = reproduce.SeedJob(small_config(episodes=150), changed_config(episodes=150), seed_dir,
-                            tmp_path, 50)
+    job = reproduce.SeedJob(small_config(episodes=150), changed_config(episodes=150),
+                            changed_config(episodes=150), seed_dir, tmp_path, 50, 10)
     outcomes = {phase: [sweeps.Outcome(str(seed_dir / phase), "trained", 150)]
                 for phase in reproduce_outputs.PHASES}
     rows = read_csv(reproduce_outputs.write_runs_csv([job], outcomes, tmp_path / "runs.csv"))
     assert [(r["phase"], r["episodes_to_0.9"], r["env_steps_to_0.9"]) for r in rows] == [
         ("learn", str(learn.episode), str(learn.env_steps)),
-        ("change", str(change.episode), str(change.env_steps))]
+        ("change", str(change.episode), str(change.env_steps)),
+        ("fresh", str(fresh.episode), str(fresh.env_steps))]
 
     # compare: its table's "env steps to 0.9" (and compare.csv's) for an actor-critic run.
     log = compare.actor_critic_log(compare.Job("chaotic", 0, 10**6, "default", seed_dir / "learn"))
