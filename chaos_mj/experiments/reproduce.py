@@ -54,7 +54,7 @@ ahead, now turns it behind and drives away. Frozen, a learned policy reaches the
 0.14 of fresh layouts (seed 0, 2000 episodes; 0.92 before the change). Milder changes do not
 break it: a bigger obstacle (the earlier default, radius 3) 0.83, swapped wheel commands
 0.56, mirrored sensors 0.53; harder ones leave nothing to re-learn from: sensors turned
-by 90 or 180 degrees, 0.01 and 0.00, and no goal reached in 750 episodes of re-learning
+by 90 or 180 degrees, 0.01 and 0.00, and (at 180) one goal in 800 episodes of re-learning
 (docs/reproduction.md, "The environment change")."""
 
 
