@@ -45,7 +45,7 @@ def check_run(job: tuple[str, int, int, int | None]) -> dict:
     """The numbers of one run directory (see the module docstring)."""
     from chaos_mj.analysis.closed_loop import measure_lyapunov
     from chaos_mj.analysis.frozen import frozen_score
-    from chaos_mj.experiments.sweep.stats import episodes_to_success
+    from chaos_mj.experiments.sweep.stats import episodes_to_success, final_stats
     from chaos_mj.training import checkpoints, load_agent, make_env, read_metrics, read_run_config
 
     run_dir, layouts, lyapunov_every, cut = Path(job[0]), job[1], job[2], job[3]
@@ -59,12 +59,12 @@ def check_run(job: tuple[str, int, int, int | None]) -> dict:
                         "its checkpoint_every)")
     last = run_dir / "checkpoints" / f"ep{saved[-1]:06d}.npz"
     milestone = episodes_to_success(rows)
+    last_success, last_steps = final_stats(rows, LAST)
     row = {"run": str(run_dir), "seed": config.seed, "episodes": len(rows),
            "agent_options": config.agent_options,
            "to_0.9": milestone.episode if milestone else None,
            "env_steps_to_0.9": milestone.env_steps if milestone else None,
-           "last_steps": float(np.mean([r["steps"] for r in rows[-LAST:]])),
-           "last_success": float(np.mean([bool(r["reached"]) for r in rows[-LAST:]])),
+           "last_steps": last_steps, "last_success": last_success,
            "frozen": frozen_score(last, layouts).success}
     if lyapunov_every > 0:
         picks = sorted({e for e in saved if e % lyapunov_every == 0} | {saved[-1]})
