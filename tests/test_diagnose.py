@@ -60,3 +60,24 @@ def test_the_table_has_a_row_per_checkpoint_and_bad_input_is_one_line(tmp_path):
                             capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert result.returncode == 2
     assert result.stderr.strip().splitlines()[-1].startswith("diagnose_run.py: error: no checkpoints")
+
+
+def test_a_policy_that_drives_straight_on_times_out_pinned_at_a_wall(tmp_path):
+    """Both wheels forward whatever the robot sees: it crosses the field, stays pressed
+    against a wall it cannot see, and the goal (inside the field) is then behind it."""
+    config = RunConfig(task_options={"time_limit_steps": 300}, seed=5, episodes=2,
+                       checkpoint_every=2)
+    run_dir = tmp_path / "run"
+    train(config, run_dir, progress=False)
+    state = dict(np.load(run_dir / "checkpoints" / "ep000002.npz"))
+    state["agent.W_out"] = np.zeros_like(state["agent.W_out"])
+    state["agent.b_out"] = np.full_like(state["agent.b_out"], 2.0)  # f(2) = 0.38 on each wheel
+    straight = run_dir / "checkpoints" / "ep000004.npz"
+    np.savez(straight, **state)
+    r = diagnose_module.diagnose(straight, episodes=4, seed=3)
+    assert r["success"] == 0.0 and r["timeouts"] == 4 and r["turn"] == 0.0
+    assert r["pinned_timeouts"] >= 3 and r["goal_behind_when_pinned"] > 0.9
+    learned = diagnose_module.diagnose(run_dir / "checkpoints" / "ep000002.npz", episodes=4,
+                                       seed=3)
+    assert learned["timeouts"] == round(4 * (1 - learned["success"]))
+    assert 0 <= learned["pinned_timeouts"] <= learned["timeouts"]

@@ -18,6 +18,11 @@ gives, per checkpoint:
   a wall while it is commanded to move (|forward| > 0.2) but moves slower than 1/8 of its
   top speed:
   pinned against the wall (the robot sees no walls);
+- the time-outs (episodes that never reach the goal): how many there are, how many of them
+  spent at least half their steps pinned against a wall, and over all pinned steps the
+  fraction with the goal behind the robot (bearing beyond +-90 degrees of its heading): a
+  policy that drives forward when the goal is behind it stays pinned, as nothing it sees
+  changes;
 - mean |output change| per step (the exploration the chaos still makes);
 - the actor's output biases b_out (left / right) at the checkpoint: a bias drives the robot
   whatever it sees (the same sign on both wheels forward or back, opposite signs round);
@@ -31,6 +36,7 @@ gives, per checkpoint:
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -53,10 +59,13 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
     reward = float(env.task.config.goal_reward)
     top_speed = env.physics.top_speed()  # from the model: wheel radius x top wheel speed
     half_size = env.task.arena(env.physics).half_size
+    goal = env.task.config.goal_position
     values, returns, forward, turn, speed, pinned, changes = [], [], [], [], [], [], []
-    reached = steps = 0
+    goal_behind = []  # per pinned step: is the goal more than 90 degrees off the heading?
+    reached = steps = timeouts = pinned_timeouts = 0
     for _ in range(episodes):
         episode_values = []
+        first_step = len(pinned)
 
         def record(env_, ts, action):
             episode_values.append(agent.critic_value(env_.task.flat_observation(ts.observation)))
@@ -71,10 +80,17 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
             turn.append(abs(float(action[1] - action[0]) / 2))
             speed.append(v / top_speed)
             pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < PINNED_SPEED * top_speed))
+            if pinned[-1]:
+                x, y, heading = physics.robot_pose()
+                bearing = math.atan2(goal[1] - y, goal[0] - x) - heading
+                goal_behind.append(math.cos(bearing) < 0.0)
 
         stats = run_episode(env, agent, learn=False, on_step=record)
         reached += bool(stats.success)
         steps += stats.steps
+        if not stats.success:
+            timeouts += 1
+            pinned_timeouts += bool(np.mean(pinned[first_step:] or [False]) >= 0.5)
         changes.append(stats.mean_output_change)
         n = stats.steps  # values of s_0 .. s_{n-1}; s_n is terminal or the cut
         v = np.array(episode_values[:n])
@@ -94,6 +110,9 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
         "speed": float(np.mean(speed)),
         "pinned": float(np.mean(pinned)),
         "output_change": float(np.mean(changes)),
+        "timeouts": timeouts,
+        "pinned_timeouts": pinned_timeouts,
+        "goal_behind_when_pinned": float(np.mean(goal_behind)) if goal_behind else None,
         "output_biases": output_biases,
     }
 
@@ -127,8 +146,8 @@ def main() -> None:
     print(f"{args.run_dir}: {args.episodes} layouts per checkpoint (seed {args.seed}), learn=False")
     columns = ["episode", "success", "steps", "mean V", "mean G", "corr(V, G)",
                "mean abs forward command", "mean abs turn command", "speed / top",
-               "pinned at wall", "output change", "output biases",
-               "while training: success / steps"]
+               "pinned at wall", "time-outs: pinned >= half / all", "goal behind while pinned",
+               "output change", "output biases", "while training: success / steps"]
     print("| " + " | ".join(columns) + " |")
     print("|" + "---|" * len(columns))
     for episode in saved[::args.every]:
@@ -141,7 +160,10 @@ def main() -> None:
                  f"{r['mean_V']:+.3f}", f"{r['mean_G']:.3f}",
                  "n/a" if r["corr"] is None else f"{r['corr']:.2f}",
                  f"{r['command']:.2f}", f"{r['turn']:.2f}", f"{r['speed']:.2f}",
-                 f"{r['pinned']:.2f}", f"{r['output_change']:.3f}",
+                 f"{r['pinned']:.2f}", f"{r['pinned_timeouts']} / {r['timeouts']}",
+                 "n/a" if r["goal_behind_when_pinned"] is None
+                 else f"{r['goal_behind_when_pinned']:.2f}",
+                 f"{r['output_change']:.3f}",
                  " / ".join(f"{b:+.3f}" for b in r["output_biases"])]
         window = training_window(metrics, episode)
         cells.append("n/a" if window is None else f"{window[0]:.2f} / {window[1]:.0f}")
