@@ -76,8 +76,10 @@ def test_a_policy_that_drives_straight_on_times_out_pinned_at_a_wall(tmp_path):
     np.savez(straight, **state)
     r = diagnose_module.diagnose(straight, episodes=4, seed=3)
     assert r["success"] == 0.0 and r["timeouts"] == 4 and r["turn"] == 0.0
-    assert r["pinned_timeouts"] >= 3 and r["goal_behind_when_pinned"] > 0.9
+    assert r["wall_timeouts"] >= 3 and r["goal_behind_at_wall"] > 0.9 and r["pinned"] > 0.4
+    assert len(r["timeout_distances"]) == 4
+    assert all(start >= closest > 0.0 for start, closest in r["timeout_distances"])
     learned = diagnose_module.diagnose(run_dir / "checkpoints" / "ep000002.npz", episodes=4,
                                        seed=3)
     assert learned["timeouts"] == round(4 * (1 - learned["success"]))
-    assert 0 <= learned["pinned_timeouts"] <= learned["timeouts"]
+    assert 0 <= learned["wall_timeouts"] <= learned["timeouts"]

@@ -19,10 +19,11 @@ gives, per checkpoint:
   top speed:
   pinned against the wall (the robot sees no walls);
 - the time-outs (episodes that never reach the goal): how many there are, how many of them
-  spent at least half their steps pinned against a wall, and over all pinned steps the
-  fraction with the goal behind the robot (bearing beyond +-90 degrees of its heading): a
-  policy that drives forward when the goal is behind it stays pinned, as nothing it sees
-  changes;
+  spent at least half their steps at a wall (chassis within 0.1 of it, whatever the
+  command), and over the steps of the time-outs at a wall the fraction with the goal behind
+  the robot (bearing beyond +-90 degrees of its heading): a policy that drives on when the
+  goal is behind it stays at the wall, as nothing it sees changes; and the time-outs' mean
+  distance to the goal at their start against the closest they came to it;
 - mean |output change| per step (the exploration the chaos still makes);
 - the actor's output biases b_out (left / right) at the checkpoint: a bias drives the robot
   whatever it sees (the same sign on both wheels forward or back, opposite signs round);
@@ -61,11 +62,13 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
     half_size = env.task.arena(env.physics).half_size
     goal = env.task.config.goal_position
     values, returns, forward, turn, speed, pinned, changes = [], [], [], [], [], [], []
-    goal_behind = []  # per pinned step: is the goal more than 90 degrees off the heading?
-    reached = steps = timeouts = pinned_timeouts = 0
+    reached = steps = timeouts = wall_timeouts = 0
+    goal_behind_at_wall = []  # per time-out step at a wall: is the goal > 90 degrees off?
+    timeout_distances = []  # per time-out: (distance to the goal at the start, closest)
     for _ in range(episodes):
         episode_values = []
-        first_step = len(pinned)
+        at_wall_behind = []  # per step of this episode: None away from walls, else goal behind
+        goal_distance = []  # per step of this episode: robot centre to goal centre
 
         def record(env_, ts, action):
             episode_values.append(agent.critic_value(env_.task.flat_observation(ts.observation)))
@@ -80,17 +83,22 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
             turn.append(abs(float(action[1] - action[0]) / 2))
             speed.append(v / top_speed)
             pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < PINNED_SPEED * top_speed))
-            if pinned[-1]:
+            behind = None
+            if at_wall:
                 x, y, heading = physics.robot_pose()
-                bearing = math.atan2(goal[1] - y, goal[0] - x) - heading
-                goal_behind.append(math.cos(bearing) < 0.0)
+                behind = math.cos(math.atan2(goal[1] - y, goal[0] - x) - heading) < 0.0
+            at_wall_behind.append(behind)
+            goal_distance.append(float(np.hypot(*(physics.robot_xy() - np.asarray(goal)))))
 
         stats = run_episode(env, agent, learn=False, on_step=record)
         reached += bool(stats.success)
         steps += stats.steps
         if not stats.success:
+            walled = [b for b in at_wall_behind if b is not None]
             timeouts += 1
-            pinned_timeouts += bool(np.mean(pinned[first_step:] or [False]) >= 0.5)
+            wall_timeouts += len(walled) >= 0.5 * max(len(at_wall_behind), 1)
+            goal_behind_at_wall += walled
+            timeout_distances.append((goal_distance[0], min(goal_distance)))
         changes.append(stats.mean_output_change)
         n = stats.steps  # values of s_0 .. s_{n-1}; s_n is terminal or the cut
         v = np.array(episode_values[:n])
@@ -111,8 +119,10 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
         "pinned": float(np.mean(pinned)),
         "output_change": float(np.mean(changes)),
         "timeouts": timeouts,
-        "pinned_timeouts": pinned_timeouts,
-        "goal_behind_when_pinned": float(np.mean(goal_behind)) if goal_behind else None,
+        "wall_timeouts": wall_timeouts,
+        "goal_behind_at_wall": (float(np.mean(goal_behind_at_wall)) if goal_behind_at_wall
+                                else None),
+        "timeout_distances": timeout_distances,
         "output_biases": output_biases,
     }
 
@@ -146,7 +156,8 @@ def main() -> None:
     print(f"{args.run_dir}: {args.episodes} layouts per checkpoint (seed {args.seed}), learn=False")
     columns = ["episode", "success", "steps", "mean V", "mean G", "corr(V, G)",
                "mean abs forward command", "mean abs turn command", "speed / top",
-               "pinned at wall", "time-outs: pinned >= half / all", "goal behind while pinned",
+               "pinned at wall", "time-outs: at a wall >= half / all", "goal behind at the wall (time-outs)",
+               "time-outs: goal distance at the start / closest",
                "output change", "output biases", "while training: success / steps"]
     print("| " + " | ".join(columns) + " |")
     print("|" + "---|" * len(columns))
@@ -160,9 +171,10 @@ def main() -> None:
                  f"{r['mean_V']:+.3f}", f"{r['mean_G']:.3f}",
                  "n/a" if r["corr"] is None else f"{r['corr']:.2f}",
                  f"{r['command']:.2f}", f"{r['turn']:.2f}", f"{r['speed']:.2f}",
-                 f"{r['pinned']:.2f}", f"{r['pinned_timeouts']} / {r['timeouts']}",
-                 "n/a" if r["goal_behind_when_pinned"] is None
-                 else f"{r['goal_behind_when_pinned']:.2f}",
+                 f"{r['pinned']:.2f}", f"{r['wall_timeouts']} / {r['timeouts']}",
+                 "n/a" if r["goal_behind_at_wall"] is None else f"{r['goal_behind_at_wall']:.2f}",
+                 " / ".join(f"{np.mean(d):.1f}" for d in zip(*r["timeout_distances"]))
+                 or "n/a",
                  f"{r['output_change']:.3f}",
                  " / ".join(f"{b:+.3f}" for b in r["output_biases"])]
         window = training_window(metrics, episode)
