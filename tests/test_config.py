@@ -27,7 +27,7 @@ def test_default_preset_is_the_feasibility_best():
     d = preset("default")
     assert d == AgentConfig()
     assert (d.tau, d.feedback_weight_scale, d.input_weight_scale, d.output_weight_scale) == (
-        2.0, 3.0, 2.0, 1.0,
+        1.5, 3.0, 2.0, 1.0,
     )  # fmt: skip
     assert (d.actor_eta, d.critic_eta, d.gamma, d.critic_lambda) == (0.03, 0.1, 0.97, 0.9)
     assert (d.actor_bias_eta_scale, PRESETS["paper"].actor_bias_eta_scale) == (0.0, 1.0)

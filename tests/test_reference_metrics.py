@@ -1,7 +1,10 @@
 """Behaviour is pinned: a short run's metrics equal, byte for byte, the first rows of runs
 recorded before the package was restructured (tests/data, written by the previous layout's
 `chaos-mj train --episodes 300 --seed 0` and `chaos-mj train --agent noise --episodes 100
---seed 1`)."""
+--seed 1`). The chaotic run was recorded when tau 2 was the default, so it is replayed with
+`--set tau=2`; the other fields it used are still the defaults. The third case pins the
+default since tau 1.5 (recorded by `chaos-mj train --episodes 40 --seed 0` on mujoco 4.0.1,
+the pinned version: mujoco 4.1.0 trains other numbers from the first episode)."""
 
 from pathlib import Path
 
@@ -10,15 +13,17 @@ import pytest
 from chaos_mj.cli import main
 
 DATA = Path(__file__).parent / "data"
-CASES = [("chaotic", 0, 40, "reference_chaotic_seed0_300ep.csv"),
-         ("noise", 1, 25, "reference_noise_seed1_100ep.csv")]
+CASES = [("chaotic", 0, 40, ["--set", "tau=2"], "reference_chaotic_seed0_300ep.csv"),
+         ("noise", 1, 25, [], "reference_noise_seed1_100ep.csv"),
+         ("chaotic", 0, 20, [], "reference_chaotic_tau1.5_seed0_40ep.csv")]
 
 
-@pytest.mark.parametrize("agent, seed, episodes, reference", CASES)
-def test_short_run_repeats_the_recorded_metrics(tmp_path, agent, seed, episodes, reference):
+@pytest.mark.parametrize("agent, seed, episodes, flags, reference", CASES)
+def test_short_run_repeats_the_recorded_metrics(tmp_path, agent, seed, episodes, flags,
+                                                reference):
     run_dir = tmp_path / "run"
     assert main(["train", "--quiet", "--agent", agent, "--seed", str(seed), "--episodes",
-                 str(episodes), "--run-dir", str(run_dir)]) == 0
+                 str(episodes), "--run-dir", str(run_dir), *flags]) == 0
     got = (run_dir / "metrics.csv").read_text().splitlines()
     want = (DATA / reference).read_text().splitlines()[:episodes + 1]
     assert got[0] == want[0]  # the same columns, in the same order

@@ -201,12 +201,12 @@ class ReproduceSettings:
 
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     """Run seeds, trained in parallel: 5, so that every claim gets a verdict over seeds."""
-    episodes: int = 2500
-    """Learning episodes per seed (2500 rather than 5000 keeps the default run near 30 min
-    on 2 cores; docs/reproduction.md)."""
-    change_episodes: int = 1500
+    episodes: int = 1500
+    """Learning episodes per seed (1500 rather than 5000 keeps the default run near 30 min
+    on 2 cores; with tau 1.5, 2500 and 1500 after the change took 47 min; docs/reproduction.md)."""
+    change_episodes: int = 800
     """Episodes of the same agent after the environment change, and of the fresh agent on
-    the changed task."""
+    the changed task (800: see `episodes`)."""
     change: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_CHANGE))
     """Task options of the changed environment (on top of `task_options`)."""
     task_options: dict = dataclasses.field(default_factory=dict)

@@ -27,10 +27,14 @@ class AgentConfig(ConfigFields):
     n_hidden: int = 100
     """Hidden (recurrent, chaotic) neurons of the actor. Paper: 100."""
 
-    tau: float = 2.0
+    tau: float = 1.5
     """Time constant of the actor's hidden units, >= 1:
     u_t = (1 - 1/tau) u_{t-1} + (1/tau) (W_in s_t + b_in + W_fb x_{t-1}).
-    tau = 1 is the paper's form (no leak). Default 2: best of the feasibility study."""
+    tau = 1 is the paper's form (no leak). Default 1.5: against 2 (the feasibility study's
+    best) on ten seeds x 5000 episodes it reached a success of 0.9 in a median 261k env
+    steps against 574k, ended at <= 200 last-500 mean steps on 5 seeds against 1, and kept
+    the paper's one-step exponent > 0 at every checkpoint (at 2 it is < 0 from the start);
+    README "The chaos level"."""
 
     feedback_weight_scale: float = 3.0
     """a: recurrent weights W_fb ~ U[-a, a], drawn once, never trained. Chaos sets in near
@@ -118,10 +122,10 @@ def field_docs() -> dict[str, str]:
 
 
 PRESETS: dict[str, AgentConfig] = {
-    # Feasibility study's best (METHOD.md sec. 4): leaky tau 2, inputs U[-2,2], a = 3,
+    # Feasibility study's best (METHOD.md sec. 4): leaky units, inputs U[-2,2], a = 3,
     # critic TD(0.9); then tuned on the MuJoCo task: actor eta 0.03 with the actor's biases
-    # frozen at 0, critic eta 0.1 with its output bias at 0.1 of it. These are the dataclass
-    # defaults.
+    # frozen at 0, critic eta 0.1 with its output bias at 0.1 of it, tau 2 -> 1.5 (issue 15).
+    # These are the dataclass defaults.
     "default": AgentConfig(),
     # The paper's form exactly as written: no leak, a = 1.5, one-step backprop critic.
     "paper": AgentConfig(
