@@ -156,7 +156,8 @@ def main() -> None:
     print(f"{args.run_dir}: {args.episodes} layouts per checkpoint (seed {args.seed}), learn=False")
     columns = ["episode", "success", "steps", "mean V", "mean G", "corr(V, G)",
                "mean abs forward command", "mean abs turn command", "speed / top",
-               "pinned at wall", "time-outs: at a wall >= half / all", "goal behind at the wall (time-outs)",
+               "pinned at wall", "time-outs: at a wall >= half / all",
+               "goal behind at the wall (time-outs)",
                "time-outs: goal distance at the start / closest",
                "output change", "output biases", "while training: success / steps"]
     print("| " + " | ".join(columns) + " |")

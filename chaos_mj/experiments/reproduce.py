@@ -203,7 +203,8 @@ class ReproduceSettings:
     """Run seeds, trained in parallel: 5, so that every claim gets a verdict over seeds."""
     episodes: int = 1500
     """Learning episodes per seed (1500 rather than 5000 keeps the default run near 30 min
-    on 2 cores; with tau 1.5, 2500 and 1500 after the change took 47 min; docs/reproduction.md)."""
+    on 2 cores; with tau 1.5, 2500 and 1500 after the change took 47 min;
+    docs/reproduction.md)."""
     change_episodes: int = 800
     """Episodes of the same agent after the environment change, and of the fresh agent on
     the changed task (800: see `episodes`)."""
