@@ -42,3 +42,16 @@ def test_no_egl_is_one_clear_line_not_a_traceback():
     assert result.returncode == 2
     assert "Traceback" not in result.stderr
     assert result.stderr.startswith("chaos-mj: error:") and "MUJOCO_GL" in result.stderr
+
+
+def test_reproduce_flags_default_to_the_reproduce_settings():
+    """`chaos-mj reproduce`'s flag defaults are ReproduceSettings' (the README's main job)."""
+    from chaos_mj.cli import build_parser
+    from chaos_mj.experiments.reproduce import ReproduceSettings
+
+    args = build_parser().parse_args(["reproduce"])
+    settings = ReproduceSettings()
+    assert tuple(args.seeds) == settings.seeds
+    assert (args.episodes, args.change_episodes) == (settings.episodes, settings.change_episodes)
+    assert (args.lyapunov_every, args.frozen_layouts) == (settings.lyapunov_every,
+                                                           settings.frozen_layouts)
