@@ -60,15 +60,15 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
     reward = float(env.task.config.goal_reward)
     top_speed = env.physics.top_speed()  # from the model: wheel radius x top wheel speed
     half_size = env.task.arena(env.physics).half_size
-    goal = env.task.config.goal_position
+    goal = np.asarray(env.task.config.goal_position, dtype=float)
     values, returns, forward, turn, speed, pinned, changes = [], [], [], [], [], [], []
     reached = steps = timeouts = wall_timeouts = 0
     goal_behind_at_wall = []  # per time-out step at a wall: is the goal > 90 degrees off?
     timeout_distances = []  # per time-out: (distance to the goal at the start, closest)
     for _ in range(episodes):
         episode_values = []
-        at_wall_behind = []  # per step of this episode: None away from walls, else goal behind
         goal_distance = []  # per step of this episode: robot centre to goal centre
+        behind_at_wall = []  # per step of this episode at a wall: is the goal behind?
 
         def record(env_, ts, action):
             episode_values.append(agent.critic_value(env_.task.flat_observation(ts.observation)))
@@ -77,27 +77,25 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
             physics = env_.physics
             fwd = float(action[0] + action[1]) / 2
             v = float(np.hypot(*physics.named.data.qvel["root"][:2]))
-            wall_gap = half_size - physics.robot_radius() - np.max(np.abs(physics.robot_xy()))
+            x, y, heading = physics.robot_pose()
+            wall_gap = half_size - physics.robot_radius() - max(abs(x), abs(y))
             at_wall = wall_gap < 0.1
             forward.append(abs(fwd))
             turn.append(abs(float(action[1] - action[0]) / 2))
             speed.append(v / top_speed)
             pinned.append(bool(at_wall and abs(fwd) > 0.2 and v < PINNED_SPEED * top_speed))
-            behind = None
+            goal_distance.append(float(np.hypot(goal[0] - x, goal[1] - y)))
             if at_wall:
-                x, y, heading = physics.robot_pose()
-                behind = math.cos(math.atan2(goal[1] - y, goal[0] - x) - heading) < 0.0
-            at_wall_behind.append(behind)
-            goal_distance.append(float(np.hypot(*(physics.robot_xy() - np.asarray(goal)))))
+                bearing = math.atan2(goal[1] - y, goal[0] - x) - heading
+                behind_at_wall.append(math.cos(bearing) < 0.0)
 
         stats = run_episode(env, agent, learn=False, on_step=record)
         reached += bool(stats.success)
         steps += stats.steps
         if not stats.success:
-            walled = [b for b in at_wall_behind if b is not None]
             timeouts += 1
-            wall_timeouts += len(walled) >= 0.5 * max(len(at_wall_behind), 1)
-            goal_behind_at_wall += walled
+            wall_timeouts += len(behind_at_wall) >= 0.5 * len(goal_distance)
+            goal_behind_at_wall += behind_at_wall
             timeout_distances.append((goal_distance[0], min(goal_distance)))
         changes.append(stats.mean_output_change)
         n = stats.steps  # values of s_0 .. s_{n-1}; s_n is terminal or the cut
