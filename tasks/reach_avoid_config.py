@@ -9,6 +9,7 @@ import numpy as np
 
 from chaos_mj.tasks import variants
 from chaos_mj.tasks.errors import TaskError
+from chaos_mj.tasks.vision import CELL_VALUES
 
 FIELD_HALF_SIZE = 10.0  # walls' inner faces, fixed by the scene contract (docs/variants.md)
 
@@ -42,6 +43,10 @@ class ReachAvoidConfig:
     seen from the far corner (about 4 degrees wide) is never missed."""
     sensor_range: float = 30.0
     """Distance at which a cell's closeness falls to 0 (longer than the field's diagonal)."""
+    cell_value: str = "closeness"
+    """What a visual cell reads. "closeness": the mean over its rays of 1 - d / sensor_range
+    (0 on a miss), so a far goal is both small and dim. "coverage": the fraction of its rays
+    that hit, so distance shows only as angular size."""
     spawn_clearance: float = 0.2
     """Extra free distance between robot, goal, obstacle and walls when placing them."""
     robot: str = "two_wheeled"
@@ -131,6 +136,9 @@ class ReachAvoidConfig:
             raise TaskError("reach_avoid option sensor_elevations must be 1 to 9 angles in "
                             f"degrees within [-89, 89], got {self.sensor_elevations!r}")
         object.__setattr__(self, "sensor_elevations", rings)
+        if self.cell_value not in CELL_VALUES:
+            raise TaskError(f"reach_avoid option cell_value must be one of "
+                            f"{', '.join(CELL_VALUES)}, got {self.cell_value!r}")
         for name, allowed in (("sensor_frame", ("heading", "site")),
                               ("contact_test", ("disc", "contacts"))):
             if getattr(self, name) not in (None, *allowed):

@@ -7,7 +7,10 @@ rays spread evenly across its window (so neighbouring rays, across cell borders 
 
     cell = mean over its rays of  max(0, 1 - d / sensor_range)   (0 where a ray hits nothing)
 
-where ``d`` is the distance to the first geom of the sensor's geom group. The group mask
+where ``d`` is the distance to the first geom of the sensor's geom group (``cell_value``
+"closeness", the default). With ``cell_value`` "coverage" a cell reads the fraction of its
+rays that hit (a segmented camera's pixel: how much of the window the object fills, at any
+distance up to ``sensor_range``); distance then shows only as the object's angular size. The group mask
 makes one sensor see only the goal and the other only the obstacle: walls, floor, the
 robot itself and the other object are invisible to it.
 
@@ -28,13 +31,21 @@ import numba
 import numpy as np
 
 
+CELL_VALUES = ("closeness", "coverage")
+
+
 class OmniVision:
     """Several omnidirectional sensors sharing one ray fan, one ``mj_multiRay`` call each."""
 
     def __init__(self, model: mujoco.MjModel, body_exclude: int,
                  geom_groups: tuple[int, ...], n_cells: int = 72, rays_per_cell: int = 3,
-                 sensor_range: float = 30.0, elevations_deg: tuple[float, ...] = (0.0,)):
+                 sensor_range: float = 30.0, elevations_deg: tuple[float, ...] = (0.0,),
+                 cell_value: str = "closeness"):
+        if cell_value not in CELL_VALUES:
+            raise ValueError(f"cell_value must be one of {', '.join(CELL_VALUES)}, "
+                             f"got {cell_value!r}")
         self._model = model
+        self._coverage = cell_value == "coverage"
         self._body_exclude = body_exclude
         self.n_cells = n_cells
         self.rays_per_cell = rays_per_cell
@@ -90,7 +101,8 @@ class OmniVision:
             mujoco.mj_multiRay(self._model, data, origin, vec, mask, 1, self._body_exclude,
                                self._geomid, row, None, self.n_rays, self.sensor_range)
         cells = np.empty((len(self._masks), self.n_rings * self.n_cells))
-        _cells_from_distances(dist, self.sensor_range, self.rays_per_cell, cells)
+        _cells_from_distances(dist, self.sensor_range, self.rays_per_cell, self._coverage,
+                              cells)
         return cells
 
 
@@ -116,13 +128,14 @@ def _frame_rays(local, mat, vec):
 
 
 @numba.njit(cache=True)
-def _cells_from_distances(dist, sensor_range, rays_per_cell, cells):
-    """cells[g, i] = mean over the cell's rays of (1 - d / range) on a hit (d >= 0), 0 on a miss."""
+def _cells_from_distances(dist, sensor_range, rays_per_cell, coverage, cells):
+    """cells[g, i] = mean over the cell's rays of (1 - d / range) on a hit (d >= 0), 0 on a
+    miss; with ``coverage``, of 1 on a hit."""
     for g in range(cells.shape[0]):
         for i in range(cells.shape[1]):
             total = 0.0
             for r in range(i * rays_per_cell, (i + 1) * rays_per_cell):
                 d = dist[g, r]
                 if d >= 0.0:
-                    total += 1.0 - d / sensor_range
+                    total += 1.0 if coverage else 1.0 - d / sensor_range
             cells[g, i] = total / rays_per_cell

@@ -145,8 +145,10 @@ def test_robot_cannot_pass_through_the_obstacle_and_is_penalised():
 
 # --- sensors -------------------------------------------------------------------------
 
-def analytic_cells(origin, heading, centre, radius, n_cells=72, rays_per_cell=3, sensor_range=30.0):
-    """Cell values from ray-circle intersection with one circle, ignoring everything else."""
+def analytic_cells(origin, heading, centre, radius, n_cells=72, rays_per_cell=3, sensor_range=30.0,
+                   coverage=False):
+    """Cell values from ray-circle intersection with one circle, ignoring everything else
+    (with `coverage`, the fraction of each cell's rays that hit)."""
     width = 2 * np.pi / n_cells
     offsets = (np.arange(rays_per_cell) - (rays_per_cell - 1) / 2) * width / rays_per_cell
     angles = heading + (np.arange(n_cells)[:, None] * width + offsets[None, :])
@@ -156,7 +158,7 @@ def analytic_cells(origin, heading, centre, radius, n_cells=72, rays_per_cell=3,
     disc = along**2 - (cx * cx + cy * cy - radius * radius)
     t = along - np.sqrt(np.maximum(disc, 0.0))
     hit = (disc >= 0) & (t >= 0) & (t < sensor_range)
-    return np.where(hit, 1.0 - t / sensor_range, 0.0).mean(axis=1)
+    return np.where(hit, 1.0 if coverage else 1.0 - t / sensor_range, 0.0).mean(axis=1)
 
 
 def test_each_sensor_sees_only_its_object_through_walls_and_the_other_object():
@@ -185,6 +187,31 @@ def test_each_sensor_sees_only_its_object_through_walls_and_the_other_object():
     lit_goal = np.nonzero(ts.observation["goal"])[0]
     assert set(lit_goal) <= {15, 16, 17, 18, 19, 20, 21}, lit_goal
     check(ts)
+
+
+def test_coverage_cells_read_the_fraction_of_rays_that_hit_at_any_distance():
+    closeness, coverage = make_env(), make_env(cell_value="coverage")
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        ts_close, ts = closeness.reset(), coverage.reset()
+        p = coverage.physics
+        origin, heading = p.sensor_position()[:2], p.robot_heading()
+        for key, centre, radius in (("goal", p.goal_xy(), p.goal_radius()),
+                                    ("obstacle", p.obstacle_xy(), p.obstacle_radius())):
+            np.testing.assert_allclose(
+                ts.observation[key],
+                analytic_cells(origin, heading, centre, radius, coverage=True), atol=1e-6)
+        # the same cells light as under closeness (same seed, same layouts), only brighter
+        for key in ("goal", "obstacle"):
+            np.testing.assert_array_equal(ts.observation[key] > 0, ts_close.observation[key] > 0)
+            assert np.all(ts.observation[key] >= ts_close.observation[key])
+        action = rng.uniform(-0.5, 0.5, 2)
+        closeness.step(action), coverage.step(action)
+    # a goal 17 m away fills its middle cell's window: 1, where closeness reads 1 - 16/30
+    ts = start(coverage, (0.0, -9.0), math.pi / 2, obstacle_xy=(6.0, 0.0))
+    assert ts.observation["goal"][0] == pytest.approx(1.0)
+    with pytest.raises(tasks.TaskError, match="cell_value must be one of closeness, coverage"):
+        make_env(cell_value="brightness")
 
 
 def test_object_at_known_bearing_lights_the_expected_cells():
