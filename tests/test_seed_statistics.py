@@ -74,6 +74,8 @@ def test_the_learning_check_reads_every_run_with_its_exponents(run, capsys):
                                 "--workers", "1", "--json", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "### tiny" in printed and "| 0 | never |" in printed
+    # a run's task options are named with its config: they change the task it learned
+    assert 'task options {"time_limit_steps": 60}' in printed
     assert "frozen success >= 0.95: 0 of 1" in printed or "frozen success >= 0.95: 1 of 1" in printed
     row = json.loads(out.read_text())[0]
     assert [e[0] for e in row["lyapunov"]] == [0, 2, 4]

@@ -61,7 +61,7 @@ def check_run(job: tuple[str, int, int, int | None]) -> dict:
     milestone = episodes_to_success(rows)
     last_success, last_steps = final_stats(rows, LAST)
     row = {"run": str(run_dir), "seed": config.seed, "episodes": len(rows),
-           "agent_options": config.agent_options,
+           "agent_options": config.agent_options, "task_options": config.task_options,
            "to_0.9": milestone.episode if milestone else None,
            "env_steps_to_0.9": milestone.env_steps if milestone else None,
            "last_steps": last_steps, "last_success": last_success,
@@ -95,7 +95,10 @@ def table(rows: list[dict]) -> str:
     for name, group in by_config.items():
         group.sort(key=lambda r: r["seed"])
         lyapunov = "lyapunov" in group[0]
-        lines += ["", f"### {name} (overrides {json.dumps(group[0]['agent_options'])})", "",
+        options = json.dumps(group[0]["agent_options"])
+        if group[0].get("task_options"):
+            options += f", task options {json.dumps(group[0]['task_options'])}"
+        lines += ["", f"### {name} (overrides {options})", "",
                   "| seed | episodes to 0.9 | env steps to 0.9 | last-500 success | last-500 "
                   "mean steps | frozen success |"
                   + (" one-step exponent: first / lowest / last | largest exponent: last |"
