@@ -42,7 +42,8 @@ class ReachAvoidConfig:
     """Rays cast across each cell; 3 keeps rays 1.67 degrees apart, so a goal of radius 1
     seen from the far corner (about 4 degrees wide) is never missed."""
     sensor_range: float = 30.0
-    """Distance at which a cell's closeness falls to 0 (longer than the field's diagonal)."""
+    """Distance at which a cell's closeness falls to 0 (longer than the field's diagonal);
+    nothing farther is seen, whatever ``cell_value``."""
     cell_value: str = "closeness"
     """What a visual cell reads. "closeness": the mean over its rays of 1 - d / sensor_range
     (0 on a miss), so a far goal is both small and dim. "coverage": the fraction of its rays

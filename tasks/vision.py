@@ -10,9 +10,9 @@ rays spread evenly across its window (so neighbouring rays, across cell borders 
 where ``d`` is the distance to the first geom of the sensor's geom group (``cell_value``
 "closeness", the default). With ``cell_value`` "coverage" a cell reads the fraction of its
 rays that hit (a segmented camera's pixel: how much of the window the object fills, at any
-distance up to ``sensor_range``); distance then shows only as the object's angular size. The group mask
-makes one sensor see only the goal and the other only the obstacle: walls, floor, the
-robot itself and the other object are invisible to it.
+distance up to ``sensor_range``); distance then shows only as the object's angular size.
+The group mask makes one sensor see only the goal and the other only the obstacle: walls,
+floor, the robot itself and the other object are invisible to it.
 
 Extra *rings* (``elevations_deg``, e.g. (0, 15, -15)) repeat the fan tilted up or down by
 that angle; a sensor's cells are then ring-major, ring 0 first. ``read`` turns the fan

@@ -56,7 +56,8 @@ def main(argv=None) -> int:
     parser.add_argument("--right", type=float, default=0.25,
                         help="right wheel command (default 0.25)")
     parser.add_argument("--steps", type=int, default=50, help="control steps (default 50)")
-    parser.add_argument("--robot", default=None, help="robot variant: a shipped name or an MJCF path")
+    parser.add_argument("--robot", default=None,
+                        help="robot variant: a shipped name or an MJCF path")
     args = parser.parse_args(argv)
     if args.steps < 1:
         parser.error("--steps must be positive")
