@@ -15,7 +15,8 @@ import pytest
 
 from chaos_mj.training import load_agent, read_metrics
 
-ARGS = ["--quiet", "--seed", "7", "--episodes", "300", "--checkpoint-every", "5",
+EPISODES = 300
+ARGS = ["--quiet", "--seed", "7", "--episodes", str(EPISODES), "--checkpoint-every", "5",
         "--task-option", "time_limit_steps=60"]
 
 
@@ -43,19 +44,31 @@ def reference(tmp_path_factory):
     # the kill moments fall inside the runs that follow.
     chaos_mj("--quiet", "--episodes", "1", "--run-dir", str(run_dir.with_name("warm-up")))
     start = time.perf_counter()
+    chaos_mj("--quiet", "--episodes", "1", "--run-dir", str(run_dir.with_name("start-up")))
+    start_up = time.perf_counter() - start
+    start = time.perf_counter()
     chaos_mj(*ARGS, "--run-dir", str(run_dir))
-    return run_dir, time.perf_counter() - start
+    return run_dir, time.perf_counter() - start, start_up
+
+
+def kill_moment(rng, run_dir, seconds, start_up):
+    """A moment to kill a run at, from 0.5 s to before its remaining episodes would end: a
+    resumed run has less left to do, and one that finishes first is not killed at all."""
+    metrics = run_dir / "metrics.csv"
+    done = max(0, len(metrics.read_text().splitlines()) - 1) if metrics.is_file() else 0
+    remaining = (seconds - start_up) * (1 - done / EPISODES)
+    return rng.uniform(0.5, max(0.5, 0.6 * (start_up + remaining)))
 
 
 def test_kill_nine_at_ten_moments_loses_no_checkpointed_row(tmp_path, reference):
-    reference_dir, seconds = reference
+    reference_dir, seconds, start_up = reference
     rng = random.Random(1234)
     run_dir = tmp_path / "run"
     kills = 0
     for _ in range(10):
         resume = (run_dir / "config.json").is_file()
         argv = ["--resume", str(run_dir), "--quiet"] if resume else [*ARGS, "--run-dir", str(run_dir)]
-        code = chaos_mj(*argv, kill_after=rng.uniform(0.5, 0.5 * seconds))
+        code = chaos_mj(*argv, kill_after=kill_moment(rng, run_dir, seconds, start_up))
         kills += code == -signal.SIGKILL
         if (run_dir / "config.json").is_file():
             loaded = load_agent(run_dir)  # the latest checkpoint is whole
@@ -72,7 +85,7 @@ def test_kill_nine_at_ten_moments_loses_no_checkpointed_row(tmp_path, reference)
 
 
 def test_kill_during_overwrite_keeps_the_old_run_or_the_new_whole(tmp_path, reference):
-    reference_dir, seconds = reference
+    reference_dir, seconds, _ = reference
     rng = random.Random(99)
     run_dir = tmp_path / "run"
     shutil.copytree(reference_dir, run_dir)
