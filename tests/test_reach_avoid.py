@@ -192,8 +192,8 @@ def test_each_sensor_sees_only_its_object_through_walls_and_the_other_object():
 def test_coverage_cells_read_the_fraction_of_rays_that_hit_at_any_distance():
     closeness, coverage = make_env(), make_env(cell_value="coverage")
     rng = np.random.default_rng(5)
-    for _ in range(20):
-        ts_close, ts = closeness.reset(), coverage.reset()
+
+    def check(ts, ts_close):
         p = coverage.physics
         origin, heading = p.sensor_position()[:2], p.robot_heading()
         for key, centre, radius in (("goal", p.goal_xy(), p.goal_radius()),
@@ -201,12 +201,15 @@ def test_coverage_cells_read_the_fraction_of_rays_that_hit_at_any_distance():
             np.testing.assert_allclose(
                 ts.observation[key],
                 analytic_cells(origin, heading, centre, radius, coverage=True), atol=1e-6)
-        # the same cells light as under closeness (same seed, same layouts), only brighter
-        for key in ("goal", "obstacle"):
+            # the same cells light as under closeness (same seed, same poses), only brighter
             np.testing.assert_array_equal(ts.observation[key] > 0, ts_close.observation[key] > 0)
             assert np.all(ts.observation[key] >= ts_close.observation[key])
-        action = rng.uniform(-0.5, 0.5, 2)
-        closeness.step(action), coverage.step(action)
+
+    for _ in range(20):  # random layouts, at the start and after a few random steps
+        check(coverage.reset(), closeness.reset())
+        for _ in range(3):
+            action = rng.uniform(-0.5, 0.5, 2)
+            check(coverage.step(action), closeness.step(action))
     # a goal 17 m away fills its middle cell's window: 1, where closeness reads 1 - 16/30
     ts = start(coverage, (0.0, -9.0), math.pi / 2, obstacle_xy=(6.0, 0.0))
     assert ts.observation["goal"][0] == pytest.approx(1.0)
