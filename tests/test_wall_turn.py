@@ -6,24 +6,21 @@ from pathlib import Path
 
 import pytest
 
-from chaos_mj.experiments.wall_turn import hold_command
+from chaos_mj.experiments.wall_turn import held_turns
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "wall_turn.py"
 
 
 def test_an_arc_turns_in_the_open_and_stalls_at_the_wall_where_a_spin_does_not():
-    arc, spin = (0.5, 0.25), (0.3, -0.3)
-    open_arc, wall_arc = hold_command(arc, 30, at_wall=False), hold_command(arc, 30, at_wall=True)
+    arc, spin = held_turns((0.5, 0.25), 30), held_turns((0.3, -0.3), 30)
     # left faster than right: clockwise (negative) in the open, by about the kinematic rate
-    assert open_arc["turn_deg"] < -90 and open_arc["distance"] > 1.0
+    assert arc["open"]["turn_deg"] < -90 and arc["open"]["distance"] > 1.0
     # the documented stall (docs/learning_history.md): under a tenth of that at the wall
-    assert abs(wall_arc["turn_deg"]) < 0.1 * abs(open_arc["turn_deg"])
-    assert wall_arc["distance"] < 0.2
-    open_spin = hold_command(spin, 30, at_wall=False)
-    wall_spin = hold_command(spin, 30, at_wall=True)
-    assert open_spin["turn_deg"] < -90
-    assert wall_spin["turn_deg"] == pytest.approx(open_spin["turn_deg"], rel=0.1)
+    assert abs(arc["wall"]["turn_deg"]) < 0.1 * abs(arc["open"]["turn_deg"])
+    assert arc["wall"]["distance"] < 0.2
+    assert spin["open"]["turn_deg"] < -90
+    assert spin["wall"]["turn_deg"] == pytest.approx(spin["open"]["turn_deg"], rel=0.1)
 
 
 @pytest.mark.parametrize("flags", [["--left", "0.7"], ["--right", "nan"], ["--steps", "0"]])

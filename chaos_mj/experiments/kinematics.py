@@ -22,19 +22,26 @@ from chaos_mj import tasks
 from chaos_mj.tasks.base import Layout
 
 
+def hold(env, layout: Layout, command, steps: int) -> np.ndarray:
+    """Poses (x, y, heading) of the robot started from `layout` and driven with one `command`
+    for `steps` control steps: the start pose, then one row after each step."""
+    env.task.fixed_layout = layout
+    env.reset()
+    poses = [env.physics.robot_pose()]
+    for _ in range(steps):
+        env.step(np.asarray(command, dtype=float))
+        poses.append(env.physics.robot_pose())
+    return np.array(poses)
+
+
 def measure(robot: str = "two_wheeled", scene: str = "arena") -> dict:
     """{"speed": m/s, "turn_rate": rad/s, "top_speed": m/s from the model}."""
     env = tasks.load("reach_avoid", seed=0, robot=robot, scene=scene)
     dt = env.control_timestep()
     out = {"top_speed": env.physics.top_speed()}
     for name, command, steps in (("speed", (0.5, 0.5), 30), ("turn_rate", (-0.5, 0.5), 20)):
-        env.task.fixed_layout = Layout((-8.0 if name == "speed" else 0.0, 0.0), 0.0, (8.5, -8.5))
-        env.reset()
-        poses = []
-        for _ in range(steps):
-            env.step(np.array(command))
-            poses.append(env.physics.robot_pose())
-        poses = np.array(poses[4:])
+        start = Layout((-8.0 if name == "speed" else 0.0, 0.0), 0.0, (8.5, -8.5))
+        poses = hold(env, start, command, steps)[5:]  # the poses after steps 5 .. steps
         if name == "speed":
             value = math.dist(poses[0, :2], poses[-1, :2])
         else:

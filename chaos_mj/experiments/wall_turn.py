@@ -23,31 +23,26 @@ import sys
 import numpy as np
 
 from chaos_mj import tasks
+from chaos_mj.experiments.kinematics import hold
 from chaos_mj.tasks.base import Layout
 
 WALL_GAP = 0.1
 """Start distance between the chassis and the south wall (m)."""
 
 
-def hold_command(command, steps: int, at_wall: bool, robot: str | None = None) -> dict:
-    """{"turn_deg": unwrapped heading change, "distance": m} after `steps` steps of `command`."""
-    options = {} if robot is None else {"robot": robot}
-    env = tasks.load("reach_avoid", seed=0, **options)
-    if at_wall:
-        y = -env.task.arena(env.physics).half_size + env.physics.robot_radius() + WALL_GAP
-        layout = Layout((0.0, y), -math.pi / 2, (8.0, 8.0))
-    else:
-        layout = Layout((0.0, 0.0), 0.0, (8.0, -8.0))
-    env.task.fixed_layout = layout
-    env.reset()
-    start = env.physics.robot_xy().copy()
-    headings = [env.physics.robot_heading()]
-    for _ in range(steps):
-        env.step(np.asarray(command, dtype=float))
-        headings.append(env.physics.robot_heading())
-    turn = np.unwrap(headings)[-1] - headings[0]
-    return {"turn_deg": math.degrees(turn),
-            "distance": float(np.linalg.norm(env.physics.robot_xy() - start))}
+def held_turns(command, steps: int, robot: str | None = None) -> dict:
+    """{"open": ..., "wall": ...}, each {"turn_deg": unwrapped heading change, "distance": m},
+    after `steps` steps of `command` from the field's centre and from facing a wall."""
+    env = tasks.load("reach_avoid", seed=0, **({} if robot is None else {"robot": robot}))
+    wall_y = -env.task.arena(env.physics).half_size + env.physics.robot_radius() + WALL_GAP
+    starts = {"open": Layout((0.0, 0.0), 0.0, (8.0, -8.0)),
+              "wall": Layout((0.0, wall_y), -math.pi / 2, (8.0, 8.0))}
+    out = {}
+    for name, layout in starts.items():
+        poses = hold(env, layout, command, steps)
+        out[name] = {"turn_deg": math.degrees(np.unwrap(poses[:, 2])[-1] - poses[0, 2]),
+                     "distance": float(np.linalg.norm(poses[-1, :2] - poses[0, :2]))}
+    return out
 
 
 def main(argv=None) -> int:
@@ -63,13 +58,12 @@ def main(argv=None) -> int:
         parser.error("--steps must be positive")
     if not all(math.isfinite(v) and abs(v) <= 0.5 for v in (args.left, args.right)):
         parser.error("--left and --right must be commands in [-0.5, 0.5]")
-    command = (args.left, args.right)
     try:
-        open_field = hold_command(command, args.steps, at_wall=False, robot=args.robot)
-        wall = hold_command(command, args.steps, at_wall=True, robot=args.robot)
+        turns = held_turns((args.left, args.right), args.steps, robot=args.robot)
     except tasks.TaskError as exc:
         print(f"wall_turn: error: {exc}", file=sys.stderr)
         return 2
+    open_field, wall = turns["open"], turns["wall"]
     # a straight command's turn is noise: no ratio for it
     ratio = (f"{wall['turn_deg'] / open_field['turn_deg']:.2f} of the open-field turn"
              if abs(open_field["turn_deg"]) >= 1.0 else "no turn to compare")
