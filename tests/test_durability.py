@@ -2,11 +2,14 @@
 ask for less, and a task that fails inside a run."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+import pytest
 
 from chaos_mj.cli import main
 from chaos_mj.training import RunConfig, checkpoints, read_metrics, train
@@ -36,6 +39,28 @@ def test_sigterm_checkpoints_like_ctrl_c_and_the_resume_matches(tmp_path):
     assert main(["train", "--quiet", "--resume", str(run_dir)]) == 0
     assert main(["train", *argv, "--run-dir", str(reference)]) == 0
     assert (run_dir / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_stop_arriving_while_a_checkpoint_is_written_reports_that_checkpoint(
+        tmp_path, monkeypatch, capsys, signum):
+    # The signal lands just after episode 6's checkpoint reaches the disk, before the loop
+    # has moved on: the stop must name episode 6 (the latest on disk), not episode 5.
+    write = checkpoints.save_snapshot
+
+    def write_then_signal(ckpt_dir, snap):
+        path = write(ckpt_dir, snap)
+        if snap.episode == 6:
+            os.kill(os.getpid(), signum)
+        return path
+
+    monkeypatch.setattr(checkpoints, "save_snapshot", write_then_signal)
+    config = RunConfig(task_options=SHORT, seed=2, episodes=12, checkpoint_every=3)
+    result = train(config, tmp_path / "run", progress=False)
+    assert result.stopped == "interrupted"
+    assert "interrupted: checkpoint at episode 6 " in capsys.readouterr().out
+    assert checkpoints.episodes_saved(tmp_path / "run" / "checkpoints") == [0, 3, 6]
+    assert len(read_metrics(tmp_path / "run")) == 6
 
 
 def test_wall_time_checkpoints_are_dropped_once_a_later_one_is_written(tmp_path):

@@ -182,20 +182,47 @@ class _Terminated(BaseException):
     """SIGTERM arrived: stop like Ctrl-C (a checkpoint at the last finished episode)."""
 
 
-@contextlib.contextmanager
-def _sigterm_stops():
-    if threading.current_thread() is not threading.main_thread():
-        yield  # signal handlers can only be set from the main thread
-        return
+class _StopSignals:
+    """SIGTERM and Ctrl-C stop a run at once, except inside `held()`: a signal that arrives
+    while a checkpoint is written and the loop's boundary moves to it waits until both are
+    done, so the checkpoint the stop reports is always the latest one on disk."""
 
-    def stop(signum, frame):
-        raise _Terminated()
+    def __init__(self):
+        self.holding = False
+        self.pending: type[BaseException] | None = None
 
-    previous = signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    def _stop(self, exception: type[BaseException]):
+        def handler(signum, frame):
+            if self.holding:
+                self.pending = exception
+            else:
+                raise exception()
+        return handler
+
+    @contextlib.contextmanager
+    def installed(self):
+        if threading.current_thread() is not threading.main_thread():
+            yield  # signal handlers can only be set from the main thread
+            return
+        previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, self._stop(_Terminated))}
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT,
+                                                    self._stop(KeyboardInterrupt))
+        try:
+            yield
+        finally:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
+
+    @contextlib.contextmanager
+    def held(self):
+        self.holding = True
+        try:
+            yield
+        finally:
+            self.holding = False
+        if self.pending is not None:
+            raise self.pending()
 
 
 def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
@@ -225,8 +252,9 @@ def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
     stopped = "done"
     # State at the start of the running episode: saved if the run is stopped mid-episode.
     boundary = checkpoints.snapshot(agent, env, episode, env_steps)
-    try:
-        with _sigterm_stops():
+    stops = _StopSignals()
+    with stops.installed():
+        try:
             while episode < config.episodes:
                 if config.max_env_steps is not None and env_steps >= config.max_env_steps:
                     stopped = "max_env_steps"
@@ -247,25 +275,26 @@ def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
                 for hook in hooks:
                     hook(episode, agent, env, run.path)
                 regular = episode % config.checkpoint_every == 0 or episode == config.episodes
-                if regular or saver.overdue():
-                    saver.save(checkpoints.snapshot(agent, env, episode, env_steps), metrics,
-                               timed=not regular)
-                boundary = checkpoints.snapshot(agent, env, episode, env_steps)
+                with stops.held():
+                    boundary = checkpoints.snapshot(agent, env, episode, env_steps)
+                    if regular or saver.overdue():
+                        saver.save(boundary, metrics, timed=not regular)
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix_str(_postfix(metrics, success), refresh=False)
             if stopped == "max_env_steps":  # keep the final state too
-                saver.save(checkpoints.snapshot(agent, env, episode, env_steps), metrics,
-                           timed=False)
-    except (KeyboardInterrupt, _Terminated):
-        stopped = "interrupted"
-        saver.save(boundary, metrics[:boundary.episode], timed=False)
-        print(f"\ninterrupted: checkpoint at episode {boundary.episode} in {run.checkpoints}; "
-              f"continue with: chaos-mj train --resume {run.path}")
-    finally:
-        metrics_file.close()
-        if bar is not None:
-            bar.close()
+                with stops.held():
+                    saver.save(boundary, metrics, timed=False)
+        except (KeyboardInterrupt, _Terminated):
+            stopped = "interrupted"
+            stops.holding = True  # a second signal must not cut the last checkpoint short
+            saver.save(boundary, metrics[:boundary.episode], timed=False)
+            print(f"\ninterrupted: checkpoint at episode {boundary.episode} in "
+                  f"{run.checkpoints}; continue with: chaos-mj train --resume {run.path}")
+        finally:
+            metrics_file.close()
+            if bar is not None:
+                bar.close()
     wall = clock.record(metrics)
     from chaos_mj.viz import plots
 
