@@ -205,7 +205,7 @@ class _StopSignals:
             yield  # signal handlers can only be set from the main thread
             return
         previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, self._stop(_Terminated))}
-        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # e.g. a `nohup ... &` run
             previous[signal.SIGINT] = signal.signal(signal.SIGINT,
                                                     self._stop(KeyboardInterrupt))
         try:
