@@ -205,13 +205,22 @@ def test_learn_false_changes_no_weight():
     assert not np.array_equal(before["W_in"], agent.state_dict()["W_in"])
 
 
-def test_hidden_state_carries_over_or_resets():
+# Refractoriness adds R to the dynamics' state: (u, R).
+STATE_FORMS = pytest.mark.parametrize("form", [{}, {"refractoriness": 0.5}],
+                                      ids=["u", "u_and_R"])
+
+
+@STATE_FORMS
+def test_hidden_state_carries_over_or_resets(form):
     s = sparse_observation()
     for reset in (False, True):
-        agent = ChaoticActorCritic(preset("default", reset_hidden_each_episode=reset), N_IN, N_OUT, 4)
+        agent = ChaoticActorCritic(preset("default", reset_hidden_each_episode=reset, **form),
+                                   N_IN, N_OUT, 4)
         run_steps(agent, observation_stream(30), np.zeros(30))
         carried = agent.hidden_state()
-        expected_from = np.zeros(agent.config.n_hidden) if reset else carried
+        assert carried.size == agent.config.n_hidden * (2 if form else 1)
+        assert np.any(carried[agent.config.n_hidden:] != 0.0) == bool(form)
+        expected_from = np.zeros_like(carried) if reset else carried
         expected_next, _ = agent.dynamics_step(s, expected_from)
         agent.begin_episode(s)
         assert np.array_equal(agent.hidden_state(), expected_next)
@@ -340,8 +349,9 @@ def test_copy_is_independent_and_identical():
     assert not np.array_equal(agent.hidden, twin.hidden)
 
 
-def test_dynamics_step_is_pure_and_matches_acting():
-    agent = ChaoticActorCritic(preset("default"), N_IN, N_OUT, seed=9)
+@STATE_FORMS
+def test_dynamics_step_is_pure_and_matches_acting(form):
+    agent = ChaoticActorCritic(preset("default", **form), N_IN, N_OUT, seed=9)
     run_steps(agent, observation_stream(20), np.zeros(20))
     s = sparse_observation()
     before = agent.state_dict()
@@ -358,12 +368,13 @@ def assert_same_state_dicts(a, b):
         assert np.array_equal(a[key], b[key]), key
 
 
-def test_set_hidden_state():
-    agent = ChaoticActorCritic(preset("default"), N_IN, N_OUT, seed=9)
-    u = np.linspace(-2, 2, agent.config.n_hidden)
+@STATE_FORMS
+def test_set_hidden_state(form):
+    agent = ChaoticActorCritic(preset("default", **form), N_IN, N_OUT, seed=9)
+    u = np.linspace(-2, 2, agent.hidden_state().size)
     agent.set_hidden_state(u)
     assert np.array_equal(agent.hidden_state(), u)
-    np.testing.assert_allclose(agent.hidden, f(u), rtol=1e-15)
+    np.testing.assert_allclose(agent.hidden, f(u[:agent.config.n_hidden]), rtol=1e-15)
     with pytest.raises(ValueError):
         agent.set_hidden_state(u[:-1])
 
@@ -484,3 +495,21 @@ def test_critic_learns_the_value_of_a_constant_reward_chain(lam):
     learned = np.array([agent.critic_value(s) for s in states])
     true = np.array([sum(gamma**i for i in range(n - k)) for k in range(n)])
     np.testing.assert_allclose(learned, true, atol=0.05)
+
+
+# ----------------------------------------------------------------------------- initial weights
+
+def test_output_weight_correlation_correlates_the_rows_and_leaves_the_rest_of_the_draw():
+    plain = ChaoticActorCritic(preset("default"), N_IN, N_OUT, seed=5)
+    rows = ChaoticActorCritic(preset("default", output_weight_correlation=0.8, n_hidden=2000),
+                              N_IN, N_OUT, seed=5).W_out
+    # rows of 2000 weights: their sample correlation is rho to within about 0.02
+    assert np.corrcoef(rows)[0, 1] == pytest.approx(0.8, abs=0.05)
+    assert np.var(rows) == pytest.approx(1.0 / 3.0, rel=0.1)  # the variance of U[-1, 1]
+    correlated = ChaoticActorCritic(preset("default", output_weight_correlation=0.5),
+                                    N_IN, N_OUT, seed=5)
+    for name in ("W_in", "W_fb", "critic_W_in", "critic_w_out"):  # drawn as before
+        assert np.array_equal(getattr(correlated, name), getattr(plain, name)), name
+    np.testing.assert_allclose(correlated.W_out[0] - correlated.W_out[1],
+                               np.sqrt(0.5) * (plain.W_out[0] - plain.W_out[1]), rtol=1e-12)
+    assert np.corrcoef(plain.W_out)[0, 1] < 0.3  # independent rows by default

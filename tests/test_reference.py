@@ -16,6 +16,8 @@ CASES = [
     ("chaotic", "default", {}), ("chaotic", "paper", {}),
     ("chaotic", "default", {"reset_hidden_each_episode": True, "actor_bias_eta_scale": 0.3,
                             "critic_value_offset": 0.2}),
+    ("chaotic", "default", {"refractoriness": 0.7, "refractory_decay": 0.6}),
+    ("chaotic", "default", {"refractoriness": 0.4, "reset_hidden_each_episode": True}),
     ("noise", "default", {}), ("noise", "bptt", {}),
     ("noise", "bptt", {"train_feedback": True, "reset_hidden_each_episode": True,
                        "noise_sigma": 0.6}),
@@ -67,7 +69,7 @@ def assert_agree(got, want, label):
 def test_every_step_agrees_with_the_reference(name, preset, overrides, bounds):
     agent = learner_for(name, preset, overrides, bounds)
     data = stream(120, seed=7)
-    agent.set_hidden_state(np.random.default_rng(1).normal(0.0, 2.0, agent.config.n_hidden))
+    agent.set_hidden_state(np.random.default_rng(1).normal(0.0, 2.0, agent.hidden_state().size))
     kinds = set()
     for t in range(120):
         reference = REFERENCES[name](agent.config, agent.state_dict(), bounds)

@@ -60,6 +60,8 @@ class RecurrentActorCritic:
     EPISODE_BUFFERS: tuple[str, ...] = ()
     """Arrays zeroed at every episode start (traces, eligibilities, past-step buffers)."""
     ROW_MAJOR: tuple[str, ...] = ()
+    HIDDEN_BUFFERS: tuple[str, ...] = ("u", "x", "o")
+    """The actor's running state, zeroed at episode starts if reset_hidden_each_episode."""
     """Arrays kept in C order (all others are column-major, for the kernels' inner loops)."""
     FINITE_BOUNDS = True
     """Whether the learner needs finite action bounds."""
@@ -127,7 +129,12 @@ class RecurrentActorCritic:
             arrays[name] = np.zeros(shape, order="C" if name in self.ROW_MAJOR else "F")
             if name in drawn:
                 arrays[name][...] = drawn[name]
+        self._shape_initial_weights(arrays, rng)
         return arrays
+
+    def _shape_initial_weights(self, arrays: dict[str, np.ndarray], rng) -> None:
+        """A subclass's changes to the initial weights, drawing (if at all) from the same
+        generator after every standard draw, so a run without them is unchanged."""
 
     def _array_shapes(self) -> dict[str, tuple[int, ...]]:
         n_in, n_h, n_out = self.n_inputs, self.config.n_hidden, self.n_outputs
@@ -163,7 +170,7 @@ class RecurrentActorCritic:
         for name in self.EPISODE_BUFFERS:
             getattr(self, name).fill(0.0)
         if self.config.reset_hidden_each_episode:
-            for name in ("u", "x", "o"):
+            for name in self.HIDDEN_BUFFERS:
                 getattr(self, name).fill(0.0)
 
     def _episode_begun(self, value: float, change: float) -> None:

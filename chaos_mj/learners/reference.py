@@ -120,6 +120,7 @@ class ReferenceLearner:
     """
 
     EPISODE_BUFFERS: tuple[str, ...] = ()
+    HIDDEN_BUFFERS: tuple[str, ...] = ("u", "x", "o")
     CRITIC_BIAS_SCALE: str | None = None
     SCALARS = ("value", "last_td", "last_value", "last_output_change", "in_episode")
 
@@ -139,7 +140,7 @@ class ReferenceLearner:
         for key in self.EPISODE_BUFFERS + ("elig_W_in", "elig_b_in", "elig_w_out", "elig_b_out"):
             self.p[key] = np.zeros_like(self.p[key])
         if self.config.reset_hidden_each_episode:
-            for key in ("u", "x", "o"):
+            for key in self.HIDDEN_BUFFERS:
                 self.p[key] = np.zeros_like(self.p[key])
         self.last_output_change = self._act(s)
         self.value = self.last_value = self._evaluate(s)

@@ -40,12 +40,31 @@ class AgentConfig(ConfigFields):
     """a: recurrent weights W_fb ~ U[-a, a], drawn once, never trained. Chaos sets in near
     a = 1.1 in the paper form. Default 3 (leaky form); paper form 1.5."""
 
+    refractoriness: float = 0.0
+    """alpha_r >= 0: each hidden neuron's refractoriness, as in Aihara's chaotic neuron and the
+    refractory ChNN of Shibata's line of work (RiTA 2018): a neuron that has been active is
+    held back, u_t = (1 - 1/tau) u_{t-1} + (1/tau) (W_in s_t + b_in + W_fb x_{t-1} -
+    alpha_r R_t), with R_t = k_r R_{t-1} + x_{t-1} its decaying record of its own outputs, so
+    a constant input cannot hold a neuron in one state. R is part of the dynamics' state
+    (hidden_state() is (u, R)). Default 0: off, exactly the network without it (R stays 0)."""
+
+    refractory_decay: float = 0.8
+    """k_r in [0, 1): decay of the refractory record R, whose memory is about 1 / (1 - k_r)
+    steps (5 at 0.8). Used only when refractoriness > 0."""
+
     input_weight_scale: float = 2.0
     """Initial actor input weights W_in ~ U[-w, w] (trained). Default 2 (leaky units need
     larger inputs, else the recurrent drive swamps the sensors); paper form 0.5."""
 
     output_weight_scale: float = 1.0
     """Initial actor output weights W_out ~ U[-w, w] (trained). 1 in both presets."""
+
+    output_weight_correlation: float = 0.0
+    """rho in [0, 1): the initial output weights share a row, W_out[k] = sqrt(rho) z_0 +
+    sqrt(1 - rho) z_k with every z ~ U[-w, w], so the outputs start correlated by about rho
+    (each row keeps the variance of U[-w, w]). For a two-wheeled robot a positive correlation
+    means the wheels start mostly in step: the untrained robot drives more than it spins.
+    Default 0: independent rows, the paper's draw (z_0 is then not drawn at all)."""
 
     actor_eta: float = 0.03
     """Actor learning rate: W += actor_eta * TD_t * C_t. Default 0.03 (tuned on the MuJoCo
@@ -106,11 +125,16 @@ class AgentConfig(ConfigFields):
         self.check_ranges(positive_ints=("n_hidden", "n_critic_hidden"))
         if self.tau < 1.0:
             raise UserError(f"tau must be >= 1 (1 = no leak), got {self.tau}")
+        if not 0.0 <= self.output_weight_correlation < 1.0:
+            raise UserError("output_weight_correlation must be in [0, 1), got "
+                            f"{self.output_weight_correlation}")
+        if not 0.0 <= self.refractory_decay < 1.0:
+            raise UserError(f"refractory_decay must be in [0, 1), got {self.refractory_decay}")
         self.check_ranges(
             non_negative=("feedback_weight_scale", "input_weight_scale", "output_weight_scale",
                           "critic_input_weight_scale", "critic_output_weight_scale",
                           "actor_eta", "actor_bias_eta_scale", "critic_eta",
-                          "critic_bias_eta_scale"),
+                          "critic_bias_eta_scale", "refractoriness"),
             unit_interval=("gamma", "critic_lambda"),
         )
         return self

@@ -9,8 +9,9 @@ Arguments: `ChaoticActor` (the actor's arrays), `shared_kernels.Critic` (the cri
 `ChaoticParams` (the constants of a run); their field names are the state-dict keys and
 config fields. Notation of one step t:
 
-    actor   u_t = (1 - 1/tau) u_{t-1} + (1/tau) (W_in s_t + b_in + W_fb x_{t-1}),  x_t = f(u_t)
-            o_t = f(W_out x_t + b_out)
+    actor   u_t = (1 - 1/tau) u_{t-1} + (1/tau) (W_in s_t + b_in + W_fb x_{t-1} - alpha_r R_t)
+            R_t = k_r R_{t-1} + x_{t-1}    (refractoriness; with alpha_r = 0, R is not kept)
+            x_t = f(u_t),  o_t = f(W_out x_t + b_out)
     traces  C[j,i] <- (1 - |dy_j|) C[j,i] + dy_j in_i     (dy = y_t - y_{t-1}; bias: in_i = 1)
     TD_t = r_{t+1} + gamma * discount * V(s_{t+1}) - V(s_t)
     actor   W += actor_eta TD_t C_t                 critic  w += critic_eta TD_t e_t
@@ -36,14 +37,36 @@ ChaoticActor = namedtuple("ChaoticActor", [
     "W_in", "b_in", "W_fb", "W_out", "b_out",  # weights (W_fb never trained)
     "C_in", "c_b_in", "C_out", "c_b_out",      # causality traces
     "u", "x", "o",                             # internal state, hidden outputs, outputs
+    "R",                                       # refractory record of the hidden outputs
 ])  # fmt: skip
 """The chaotic actor's arrays, named as in the state dict."""
 
 ChaoticParams = namedtuple("ChaoticParams", [
     "leak", "decay", "critic_value_offset", "actor_eta", "actor_bias_eta_scale",
-    "critic_eta", "critic_bias_eta_scale", "gamma",
+    "critic_eta", "critic_bias_eta_scale", "gamma", "refractoriness", "refractory_decay",
 ])  # fmt: skip
 """Constants of a run: leak = 1/tau, decay = gamma * critic_lambda, the rest config fields."""
+
+
+@njit(cache=True, inline="always")
+def refractory_forward(actor, params, s, prev, R, new):
+    """One actor step from `prev` (fields u, x) on s into `new` (u, x, o), with the
+    refractory record R (R_{t-1} in, R_t out, in place):
+
+        R_t = k_r R_{t-1} + x_{t-1}
+        u_t = (1 - leak) u_{t-1} + leak (W_in s_t + (b_in - alpha_r R_t) + W_fb x_{t-1})
+
+    i.e. `shared_kernels.actor_forward` with the biases b_in - alpha_r R_t. With alpha_r = 0
+    it is actor_forward itself and R is left as it is (0)."""
+    if params.refractoriness == 0.0:
+        shared.actor_forward(actor, params.leak, s, prev, new)
+        return
+    bias = np.empty(R.shape[0])
+    for j in range(R.shape[0]):
+        R[j] = params.refractory_decay * R[j] + prev.x[j]
+        bias[j] = actor.b_in[j] - params.refractoriness * R[j]
+    weights = shared.ActorWeights(actor.W_in, bias, actor.W_fb, actor.W_out, actor.b_out)
+    shared.actor_forward(weights, params.leak, s, prev, new)
 
 
 @njit(cache=True)
@@ -63,10 +86,10 @@ def update_traces(C, c_bias, dy, inp):
 
 
 @njit(cache=True, inline="always")
-def actor_act(actor, leak, s):
+def actor_act(actor, params, s):
     """Advance the actor one step on input s, in place, and update its traces.
 
-        u, x, o <- shared_kernels.actor_forward(...)
+        u, x, o, R <- refractory_forward(...)
         dx = x_t - x_{t-1},  do = o_t - o_{t-1}
         C_in[j,i]  = (1 - |dx_j|) C_in[j,i]  + dx_j s_i      c_b_in[j]  likewise with s_i = 1
         C_out[k,j] = (1 - |do_k|) C_out[k,j] + do_k x_j,t    c_b_out[k] likewise with x_j = 1
@@ -74,7 +97,7 @@ def actor_act(actor, leak, s):
     Returns mean_k |do_k|, the size of the output change (a direct measure of exploration).
     """
     new = shared.empty_step(actor)
-    shared.actor_forward(actor, leak, s, actor, new)
+    refractory_forward(actor, params, s, actor, actor.R, new)
     dx = new.x - actor.x
     do = new.o - actor.o
     update_traces(actor.C_in, actor.c_b_in, dx, s)
@@ -101,7 +124,7 @@ def act_and_evaluate(actor, critic, params, s):
 
     Returns (V(s), mean |do|). Used at an episode start and inside `observe_step`.
     """
-    output_change = actor_act(actor, params.leak, s)
+    output_change = actor_act(actor, params, s)
     value = shared.critic_evaluate(critic, params.decay, params.critic_value_offset, s)
     return value, output_change
 
@@ -151,3 +174,16 @@ def observe_step_flat(actor, critic, params, value, reward, s_next, discount, la
     """`observe_step` on tuple(ChaoticActor), tuple(Critic), tuple(ChaoticParams)."""
     return observe_step(ChaoticActor(*actor), shared.Critic(*critic), ChaoticParams(*params),
                         value, reward, s_next, discount, last, learn)
+
+
+@njit(cache=True)
+def dynamics_flat(actor, params, s, u_prev, R_prev):
+    """The actor as a pure map of its state (u, R): (u_{t-1}, R_{t-1}) -> (u_t, R_t, o_t),
+    with x_{t-1} = f(u_{t-1}). Allocates its results, changes nothing (Lyapunov measures);
+    takes tuple(ChaoticActor) and tuple(ChaoticParams)."""
+    actor, params = ChaoticActor(*actor), ChaoticParams(*params)
+    new = shared.empty_step(actor)
+    prev = shared.HiddenState(u_prev, shared.hidden_outputs(u_prev), new.o)  # prev.o unread
+    R = R_prev.copy()
+    refractory_forward(actor, params, s, prev, R, new)
+    return new.u, R, new.o

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from chaos_mj.learners import shared_kernels
 from chaos_mj.learners.chaotic import kernels
 from chaos_mj.learners.chaotic.config import AgentConfig
 from chaos_mj.learners.chaotic.kernels import ChaoticActor, ChaoticParams
@@ -41,7 +42,8 @@ class ChaoticActorCritic(RecurrentActorCritic):
     `last_output_change` (mean |o_t - o_{t-1}|), `hidden` (copy of x), `hidden_outputs`
     (read-only x), `outputs` (copy of o), `last_action`, `in_episode`. `value` is the cached
     V(s_t) that the next TD subtracts. Arrays: `actor` (W_in, b_in, W_fb, W_out, b_out,
-    traces C_in, c_b_in, C_out, c_b_out, state u, x, o) and `critic`, also readable by name.
+    traces C_in, c_b_in, C_out, c_b_out, state u, x, o, refractory record R) and `critic`,
+    also readable by name.
     """
 
     ACTOR = ChaoticActor
@@ -50,6 +52,7 @@ class ChaoticActorCritic(RecurrentActorCritic):
     SCALARS = ("value", "last_td", "last_value", "last_output_change", "in_episode")
     EPISODE_BUFFERS = ("C_in", "c_b_in", "C_out", "c_b_out",
                        "elig_W_in", "elig_b_in", "elig_w_out", "elig_b_out")
+    HIDDEN_BUFFERS = ("u", "x", "o", "R")
 
     def __init__(self, config: AgentConfig, n_inputs: int, n_outputs: int, seed: int,
                  action_bounds=None):
@@ -60,13 +63,27 @@ class ChaoticActorCritic(RecurrentActorCritic):
             leak=self._leak, decay=config.gamma * config.critic_lambda,
             critic_value_offset=config.critic_value_offset, actor_eta=config.actor_eta,
             actor_bias_eta_scale=config.actor_bias_eta_scale, critic_eta=config.critic_eta,
-            critic_bias_eta_scale=config.critic_bias_eta_scale, gamma=config.gamma)
+            critic_bias_eta_scale=config.critic_bias_eta_scale, gamma=config.gamma,
+            refractoriness=config.refractoriness, refractory_decay=config.refractory_decay)
+        # With refractoriness the dynamics' state is (u, R); without it R stays 0 and is not
+        # part of the state (the Lyapunov measures perturb u alone, as the paper does).
+        self._refractory = config.refractoriness != 0.0
         self._outputs_are_actions = bool(np.all(self.action_low == -0.5)
                                          and np.all(self.action_high == 0.5))
 
     def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
         n_in, n_h, n_out = self.n_inputs, self.config.n_hidden, self.n_outputs
-        return {"C_in": (n_h, n_in), "c_b_in": (n_h,), "C_out": (n_out, n_h), "c_b_out": (n_out,)}
+        return {"C_in": (n_h, n_in), "c_b_in": (n_h,), "C_out": (n_out, n_h), "c_b_out": (n_out,),
+                "R": (n_h,)}
+
+    def _shape_initial_weights(self, arrays, rng) -> None:
+        """W_out[k] = sqrt(rho) z_0 + sqrt(1 - rho) W_out[k] (rho = output_weight_correlation,
+        z_0 ~ U[-w, w] drawn after every other weight; nothing is drawn at rho = 0)."""
+        rho, scale = self.config.output_weight_correlation, self.config.output_weight_scale
+        if rho == 0.0:
+            return
+        shared_row = rng.uniform(-scale, scale, size=arrays["W_out"].shape[1])
+        arrays["W_out"][...] = np.sqrt(rho) * shared_row + np.sqrt(1.0 - rho) * arrays["W_out"]
 
     # ------------------------------------------------------------------ acting and learning
     def begin_episode(self, obs) -> np.ndarray:
@@ -108,6 +125,52 @@ class ChaoticActorCritic(RecurrentActorCritic):
         """The latest action: the outputs o_t, mapped onto the action bounds."""
         return self._emit(self.o)
 
+    # ------------------------------------------------------------------ dynamics (Lyapunov)
+    def hidden_state(self) -> np.ndarray:
+        """Copy of the state of the recurrent dynamics: u (n_hidden floats), or (u, R)
+        (2 n_hidden) with refractoriness, R being part of what the next step depends on."""
+        if not self._refractory:
+            return super().hidden_state()
+        return np.concatenate([self.u, self.R])
+
+    def _as_state(self, state) -> np.ndarray:
+        if not self._refractory:
+            return super()._as_state(state)
+        v = np.ascontiguousarray(state, dtype=np.float64)
+        if v.shape != (2 * self.u.shape[0],):
+            raise ValueError(f"state must have shape ({2 * self.u.shape[0]},) (u, R), "
+                             f"got {v.shape}")
+        return v
+
+    def set_hidden_state(self, state) -> None:
+        """Set the state (u, and R with refractoriness) and x = f(u) with it."""
+        if not self._refractory:
+            return super().set_hidden_state(state)
+        v = np.array(state, dtype=np.float64)
+        n = self.u.shape[0]
+        if v.shape != (2 * n,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"hidden state must be {2 * n} finite floats (u, R)")
+        super().set_hidden_state(v[:n])
+        self.R[:] = v[n:]
+
+    def dynamics_step(self, obs, state) -> tuple[np.ndarray, np.ndarray]:
+        """PURE actor step from `state` (as hidden_state()) on obs: (next state, output o).
+        Changes nothing in the learner; from hidden_state() it gives exactly what acting on
+        obs gives."""
+        if not self._refractory:
+            return super().dynamics_step(obs, state)
+        v, n = self._as_state(state), self.u.shape[0]
+        u, R, o = kernels.dynamics_flat(tuple(self.actor), tuple(self._params),
+                                        self._as_observation(obs), v[:n].copy(), v[n:].copy())
+        return np.concatenate([u, R]), o
+
+    def action_from_state(self, state) -> np.ndarray:
+        """The action the state emits: o = f(W_out f(u) + b_out), mapped as `_emit` does."""
+        if not self._refractory:
+            return super().action_from_state(state)
+        u = self._as_state(state)[:self.u.shape[0]]
+        return self._emit(shared_kernels.output_of_state(self.actor, u))
+
     # ------------------------------------------------------------------ saving
     def state_dict(self) -> dict[str, np.ndarray]:
         """Copies of every array and cached scalar; loading it resumes bit-identically.
@@ -118,4 +181,6 @@ class ChaoticActorCritic(RecurrentActorCritic):
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
         """Restore from `state_dict()`; keys, shapes and finiteness are checked first, so a bad
         dict raises UserError and leaves the agent unchanged."""
+        if "R" not in d:  # saved before refractoriness existed, when R was always 0
+            d = {**d, "R": np.zeros(self.config.n_hidden)}
         self._assign_state(self._checked_state(d))

@@ -7,7 +7,8 @@ Equations (one control step t; shared parts, f and the critic, in `chaos_mj.lear
 
 Chaotic actor, acting on s_t (W_fb ~ U[-a, a] large enough for chaos, never trained)::
 
-    u_t = (1 - 1/tau) u_{t-1} + (1/tau) (W_in s_t + b_in + W_fb x_{t-1})
+    R_t = k_r R_{t-1} + x_{t-1}                (refractoriness; only if alpha_r > 0, else R = 0)
+    u_t = (1 - 1/tau) u_{t-1} + (1/tau) (W_in s_t + b_in + W_fb x_{t-1} - alpha_r R_t)
     x_t = f(u_t)
     o_t = f(W_out x_t + b_out)
     a_t = o_t                                  with action bounds [-0.5, 0.5] (the default)
@@ -36,6 +37,9 @@ Symbols (beyond those of `chaos_mj.learners.reference`)
     C_out       C_out                           (n_out, n_h)   traces of W_out
     c_b_out     c_b_out                         (n_out,)       traces of b_out
     a           config feedback_weight_scale                   scale of W_fb
+    R_t         R                               (n_h,)         refractory record of x
+    alpha_r     config refractoriness                          its weight (0: off)
+    k_r         config refractory_decay                        its decay
     eta_a       config actor_eta                               actor's learning rate
     kappa_a     config actor_bias_eta_scale                    factor on eta_a for the biases
     a_t         last_action                     (n_out,)       action
@@ -64,6 +68,7 @@ class ChaoticReference(ReferenceLearner):
     `ChaoticActorCritic`'s, from one of its state dicts (and its action bounds)."""
 
     EPISODE_BUFFERS = ("C_in", "c_b_in", "C_out", "c_b_out")
+    HIDDEN_BUFFERS = ("u", "x", "o", "R")
     CRITIC_BIAS_SCALE = "critic_bias_eta_scale"
 
     def __init__(self, config, state: dict, action_bounds=(-0.5, 0.5)):
@@ -71,8 +76,12 @@ class ChaoticReference(ReferenceLearner):
         self.low, self.high = (np.asarray(b, dtype=np.float64) for b in action_bounds)
 
     def _act(self, s) -> float:
-        p = self.p
-        u, x, o = forward(p, self.config.tau, s, p["u"], p["x"])
+        p, cfg = self.p, self.config
+        weights = p
+        if cfg.refractoriness != 0.0:  # a neuron's own past outputs hold it back
+            p["R"] = cfg.refractory_decay * p["R"] + p["x"]
+            weights = {**p, "b_in": p["b_in"] - cfg.refractoriness * p["R"]}
+        u, x, o = forward(weights, cfg.tau, s, p["u"], p["x"])
         dx, do = x - p["x"], o - p["o"]
         p["C_in"], p["c_b_in"] = trace_step(p["C_in"], p["c_b_in"], dx, s)
         p["C_out"], p["c_b_out"] = trace_step(p["C_out"], p["c_b_out"], do, x)

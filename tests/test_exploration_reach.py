@@ -1,0 +1,54 @@
+"""scripts/exploration_reach.py: how far an untrained learner's exploration carries the robot."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from chaos_mj.experiments.exploration_reach import exploration_reach
+from chaos_mj.training import RunConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "exploration_reach.py"
+
+
+def reach(**agent_options):
+    config = RunConfig(seed=3, agent_options=agent_options)
+    return exploration_reach(config, episodes=1, max_steps=80, window=20)
+
+
+def test_the_chaotic_outputs_move_the_robot_and_silent_outputs_do_not():
+    moving = reach()
+    assert moving["output_change"] > 0.05 and moving["reach"] > 0.2
+    assert reach() == moving  # nothing random, nothing learned: the same numbers again
+    # W_out = 0 makes every output f(0) = 0, a zero wheel command: nothing moves
+    silent = reach(output_weight_scale=0.0)
+    assert silent["output_change"] == 0.0 and silent["reach"] < 0.01
+
+
+def test_refractoriness_changes_the_outputs():
+    assert reach(refractoriness=1.0)["output_change"] != reach()["output_change"]
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--window", "300"], "--window must be shorter"),
+    (["--episodes", "0"], "must be positive"),
+    (["--set", "refractory_decay=1"], "refractory_decay"),
+    (["--task-option", "cell_value=loud"], "cell_value"),
+])
+def test_bad_input_is_one_error_line(flags, message):
+    result = subprocess.run([sys.executable, str(SCRIPT), "--seeds", "0", "--episodes", "1",
+                             "--steps", "60", "--window", "20", *flags],
+                            capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    last = result.stderr.strip().splitlines()[-1]  # argparse's usage lines come before it
+    assert last.startswith("exploration_reach") and ": error: " in last and message in last
+
+
+def test_the_script_prints_a_row_per_seed():
+    result = subprocess.run([sys.executable, str(SCRIPT), "--seeds", "0", "1", "--episodes",
+                             "1", "--steps", "60", "--window", "20"],
+                            capture_output=True, text=True, cwd=ROOT, check=True)
+    rows = [line for line in result.stdout.splitlines() if line.startswith("| ")]
+    assert [row.split("|")[1].strip() for row in rows] == ["seed", "0", "1"]
