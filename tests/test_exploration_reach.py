@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from chaos_mj.experiments.exploration_reach import exploration_reach
@@ -25,6 +26,12 @@ def test_the_chaotic_outputs_move_the_robot_and_silent_outputs_do_not():
     # W_out = 0 makes every output f(0) = 0, a zero wheel command: nothing moves
     silent = reach(output_weight_scale=0.0)
     assert silent["output_change"] == 0.0 and silent["reach"] < 0.01
+    assert np.isnan(silent["output_correlation"])  # constant outputs have none
+
+
+def test_correlated_output_weights_correlate_the_outputs():
+    assert reach(output_weight_correlation=0.9)["output_correlation"] > max(
+        0.5, reach()["output_correlation"] + 0.3)
 
 
 def test_refractoriness_changes_the_outputs():

@@ -29,26 +29,38 @@ from chaos_mj.training.train import make_agent, make_env
 
 def exploration_reach(config: RunConfig, episodes: int = 6, max_steps: int = 300,
                       window: int = 50) -> dict:
-    """{"output_change": mean |o_t - o_{t-1}| over every step, "reach": mean distance (m)
+    """{"output_change": mean |o_t - o_{t-1}| over every step, "output_correlation": the
+    outputs' correlation over every step (mean over pairs; NaN for one output or a constant
+    one), "reach": mean distance (m)
     between the robot's positions `window` steps apart within an episode} of the untrained
     learner of `config` on its task's first `episodes` episodes (at most `max_steps` each).
     Episodes shorter than `window` steps add no distances."""
     env = make_env(config)
     agent = make_agent(config, env)
-    changes, distances = [], []
+    changes, distances, outputs = [], [], []
     for _ in range(episodes):
         positions = []
 
         def record(env_, timestep, action):
             positions.append(env_.task.robot_pose(env_.physics)[:2].copy())
             changes.append(agent.last_output_change)
+            outputs.append(agent.outputs)
 
         run_episode(env, agent, learn=False, on_step=record, max_steps=max_steps)
         xy = np.array(positions)
         if len(xy) > window:
             distances.extend(np.linalg.norm(xy[window:] - xy[:-window], axis=1))
     return {"output_change": float(np.mean(changes)),
+            "output_correlation": _mean_pairwise_correlation(np.array(outputs)),
             "reach": float(np.mean(distances)) if distances else float("nan")}
+
+
+def _mean_pairwise_correlation(outputs: np.ndarray) -> float:
+    """Mean over pairs of columns of their correlation; NaN without two varying columns."""
+    if outputs.shape[1] < 2 or np.any(np.std(outputs, axis=0) == 0.0):
+        return float("nan")
+    matrix = np.corrcoef(outputs.T)
+    return float(np.mean(matrix[np.triu_indices_from(matrix, k=1)]))
 
 
 def main(argv=None) -> int:
@@ -85,10 +97,12 @@ def main(argv=None) -> int:
     options = " ".join([*args.set, *args.task_option]) or "the defaults"
     print(f"Untrained learners ({options}), {args.episodes} episodes of at most {args.steps} "
           f"steps, learn=False:\n")
-    print(f"| seed | mean output change | reach: distance over {args.window} steps (m) |")
-    print("|---|---|---|")
+    print(f"| seed | mean output change | output correlation | reach: distance over "
+          f"{args.window} steps (m) |")
+    print("|---|---|---|---|")
     for seed, row in rows:
-        print(f"| {seed} | {row['output_change']:.3f} | {row['reach']:.2f} |")
+        print(f"| {seed} | {row['output_change']:.3f} | {row['output_correlation']:+.2f} | "
+              f"{row['reach']:.2f} |")
     return 0
 
 
