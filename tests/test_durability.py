@@ -55,8 +55,14 @@ def test_a_stop_arriving_while_a_checkpoint_is_written_reports_that_checkpoint(
         return path
 
     monkeypatch.setattr(checkpoints, "save_snapshot", write_then_signal)
-    config = RunConfig(task_options=SHORT, seed=2, episodes=12, checkpoint_every=3)
-    result = train(config, tmp_path / "run", progress=False)
+    # Ctrl-C as in a terminal: a shell starts background jobs with SIGINT ignored, and a run
+    # keeps it so (`nohup ... &` must not stop at a stray Ctrl-C).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        config = RunConfig(task_options=SHORT, seed=2, episodes=12, checkpoint_every=3)
+        result = train(config, tmp_path / "run", progress=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert result.stopped == "interrupted"
     assert "interrupted: checkpoint at episode 6 " in capsys.readouterr().out
     assert checkpoints.episodes_saved(tmp_path / "run" / "checkpoints") == [0, 3, 6]
