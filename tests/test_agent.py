@@ -513,3 +513,17 @@ def test_output_weight_correlation_correlates_the_rows_and_leaves_the_rest_of_th
     np.testing.assert_allclose(correlated.W_out[0] - correlated.W_out[1],
                                np.sqrt(0.5) * (plain.W_out[0] - plain.W_out[1]), rtol=1e-12)
     assert np.corrcoef(plain.W_out)[0, 1] < 0.3  # independent rows by default
+
+
+def test_the_one_step_exponent_perturbs_the_internal_states_alone():
+    """With refractoriness the state is (u, R); the paper's measure moves u only. A direction
+    with R left at 0 gives the generator's measure; one that moves R too differs."""
+    agent = ChaoticActorCritic(preset("default", refractoriness=0.5), N_IN, N_OUT, seed=3)
+    run_steps(agent, observation_stream(40), np.zeros(40))
+    obs = observation_stream(4, seed=9)
+    n = agent.config.n_hidden
+    drawn = np.random.default_rng(4).standard_normal((4, n))
+    u_only = np.hstack([drawn, np.zeros((4, n))])
+    measured = network_one_step_exponent(agent, obs, np.random.default_rng(4))
+    assert measured == network_one_step_exponent(agent, obs, u_only)
+    assert measured != network_one_step_exponent(agent, obs, np.hstack([drawn, drawn]))

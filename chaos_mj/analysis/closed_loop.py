@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from chaos_mj.analysis.layouts import N_OBSTACLE_PLACES, Case, fixed_cases
-from chaos_mj.analysis.lyapunov import one_step_exponent
+from chaos_mj.analysis.lyapunov import internal_directions, one_step_exponent
 from chaos_mj.errors import UserError
 from chaos_mj.learners.protocol import ChaosProbe
 from chaos_mj.training.episode import Episode
@@ -172,9 +172,8 @@ def measure_lyapunov(agent, env, settings: LyapunovSettings = LyapunovSettings()
     probe = agent.copy()
     start_state = agent.state_dict()
     stepper = Stepper(env)
-    n_hidden = agent.hidden_state().size
-    directions = np.random.default_rng(settings.direction_seed).standard_normal(
-        (len(cases), n_hidden))
+    directions = internal_directions(
+        agent, np.random.default_rng(settings.direction_seed), len(cases))
     closed, network, benettin_logs = [], [], []
     for case, direction in zip(cases, directions):
         u = _warm_up(probe, start_state, env, case, settings.warmup_steps)

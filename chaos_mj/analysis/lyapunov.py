@@ -127,6 +127,17 @@ def _directions(rng_or_directions, shape: tuple[int, int]) -> np.ndarray:
     return directions
 
 
+def internal_directions(agent, rng: np.random.Generator, n: int) -> np.ndarray:
+    """n random perturbation directions of the agent's dynamics state that move only the
+    hidden neurons' internal states u, its first `hidden_outputs.size` entries (the paper
+    perturbs "the internal states of hidden neurons"); the rest of the state, such as a
+    refractory record, starts unperturbed. Normal draws: uniform on the sphere of u."""
+    n_state, n_units = agent.hidden_state().size, agent.hidden_outputs.size
+    directions = np.zeros((n, n_state))
+    directions[:, :n_units] = rng.standard_normal((n, n_units))
+    return directions
+
+
 def network_one_step_exponent(
     agent,
     observations,
@@ -137,8 +148,9 @@ def network_one_step_exponent(
     """The paper's Fig. 6(d) measure for the actor: mean over cases c of
     ln(|u'(u_c + d) - u'(u_c)| / d_before), one step of agent.dynamics_step on observation c.
 
-    observations: (n_cases, n_inputs); states: (n_cases, n_hidden) internal states u
-    (default: the agent's current hidden state for every case). The agent is not changed.
+    observations: (n_cases, n_inputs); states: (n_cases, state size) dynamics states
+    (default: the agent's current hidden state for every case). A generator draws
+    `internal_directions` (u only). The agent is not changed.
     """
     observations = np.atleast_2d(np.asarray(observations, dtype=np.float64))
     n_cases = observations.shape[0]
@@ -147,7 +159,10 @@ def network_one_step_exponent(
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     if states.shape[0] != n_cases:
         raise ValueError("need one state per observation")
-    directions = _directions(rng_or_directions, states.shape)
+    if isinstance(rng_or_directions, np.random.Generator):
+        directions = internal_directions(agent, rng_or_directions, n_cases)
+    else:
+        directions = _directions(rng_or_directions, states.shape)
     logs = [
         one_step_exponent(lambda u, s=s: agent.dynamics_step(s, u)[0], u[None], d[None], d_before)
         for s, u, d in zip(observations, states, directions)
