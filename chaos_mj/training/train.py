@@ -6,7 +6,8 @@ new run from another run's last checkpoint (e.g. after an environment change). T
 are those of `chaos_mj.training.run_dir.RunDirectory`.
 
 Interruptions: Ctrl-C (SIGINT) and SIGTERM (what `timeout` and schedulers send) both write a
-checkpoint at the last finished episode and stop; `--resume` continues from it.
+checkpoint at the last finished episode and stop (one that lands while a checkpoint is being
+written waits for it, so the stop names the latest on disk); `--resume` continues from it.
 """
 
 from __future__ import annotations
@@ -204,10 +205,13 @@ class _StopSignals:
         if threading.current_thread() is not threading.main_thread():
             yield  # signal handlers can only be set from the main thread
             return
-        previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, self._stop(_Terminated))}
-        if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # e.g. a `nohup ... &` run
-            previous[signal.SIGINT] = signal.signal(signal.SIGINT,
-                                                    self._stop(KeyboardInterrupt))
+        previous = {}
+        for signum, exception in ((signal.SIGTERM, _Terminated),
+                                  (signal.SIGINT, KeyboardInterrupt)):
+            # Left alone: an ignored signal (SIGINT of a `nohup ... &` run) and a handler set
+            # outside Python, which could not be put back (getsignal gives None for it).
+            if signal.getsignal(signum) not in (signal.SIG_IGN, None):
+                previous[signum] = signal.signal(signum, self._stop(exception))
         try:
             yield
         finally:

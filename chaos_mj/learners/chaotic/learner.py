@@ -66,7 +66,7 @@ class ChaoticActorCritic(RecurrentActorCritic):
             critic_bias_eta_scale=config.critic_bias_eta_scale, gamma=config.gamma,
             refractoriness=config.refractoriness, refractory_decay=config.refractory_decay)
         # With refractoriness the dynamics' state is (u, R); without it R stays 0 and is not
-        # part of the state (the Lyapunov measures perturb u alone, as the paper does).
+        # part of the state. Either way the Lyapunov measures perturb u alone, as the paper.
         self._refractory = config.refractoriness != 0.0
         self._outputs_are_actions = bool(np.all(self.action_low == -0.5)
                                          and np.all(self.action_high == 0.5))
