@@ -10,7 +10,8 @@ reach: the mean distance between the robot's positions `--window` steps apart.
 
 Before any learning, exploration is all the robot has to find the goal with. Output changes
 that are large from step to step move the robot back and forth more than along, so a seed
-whose outputs jitter the most goes least far (docs/learning_history.md, "Refractoriness").
+whose outputs jitter the most goes least far (docs/learning_history.md, "What an untrained
+learner explores").
 """
 
 from __future__ import annotations
@@ -31,10 +32,10 @@ def exploration_reach(config: RunConfig, episodes: int = 6, max_steps: int = 300
                       window: int = 50) -> dict:
     """{"output_change": mean |o_t - o_{t-1}| over every step, "output_correlation": the
     outputs' correlation over every step (mean over pairs; NaN for one output or a constant
-    one), "reach": mean distance (m)
-    between the robot's positions `window` steps apart within an episode} of the untrained
-    learner of `config` on its task's first `episodes` episodes (at most `max_steps` each).
-    Episodes shorter than `window` steps add no distances."""
+    one), "reach": mean distance (m) between the robot's positions `window` steps apart
+    within an episode} of the untrained learner of `config` on its task's first `episodes`
+    episodes (at most `max_steps` each). Episodes shorter than `window` steps add no
+    distances."""
     env = make_env(config)
     agent = make_agent(config, env)
     changes, distances, outputs = [], [], []

@@ -60,9 +60,9 @@ class RecurrentActorCritic:
     EPISODE_BUFFERS: tuple[str, ...] = ()
     """Arrays zeroed at every episode start (traces, eligibilities, past-step buffers)."""
     ROW_MAJOR: tuple[str, ...] = ()
+    """Arrays kept in C order (all others are column-major, for the kernels' inner loops)."""
     HIDDEN_BUFFERS: tuple[str, ...] = ("u", "x", "o")
     """The actor's running state, zeroed at episode starts if reset_hidden_each_episode."""
-    """Arrays kept in C order (all others are column-major, for the kernels' inner loops)."""
     FINITE_BOUNDS = True
     """Whether the learner needs finite action bounds."""
     STATE_LABEL = "agent state"

@@ -161,7 +161,7 @@ class ChaoticActorCritic(RecurrentActorCritic):
             return super().dynamics_step(obs, state)
         v, n = self._as_state(state), self.u.shape[0]
         u, R, o = kernels.dynamics_flat(tuple(self.actor), tuple(self._params),
-                                        self._as_observation(obs), v[:n].copy(), v[n:].copy())
+                                        self._as_observation(obs), v[:n], v[n:])
         return np.concatenate([u, R]), o
 
     def action_from_state(self, state) -> np.ndarray:
