@@ -88,6 +88,15 @@ def load(name: str, seed=None, environment_kwargs=None, **options):
     return factory(name)(random=seed, environment_kwargs=environment_kwargs, **options)
 
 
+def changed_defaults(name: str) -> dict:
+    """option -> (the value runs made before its default changed used, its default now),
+    from the factory's ``changed_defaults()`` if it has one (a task whose defaults never
+    changed needs none). A training run records the "now" values and is rebuilt with the
+    "before" ones when it recorded none, so changing a default never changes an old run."""
+    function = getattr(factory(name), "changed_defaults", None)
+    return dict(function()) if callable(function) else {}
+
+
 def canonical_name(name: str) -> str:
     """The name to record for a task: a file path made absolute, so that a run can be
     resumed or rendered from another directory."""
@@ -97,7 +106,7 @@ def canonical_name(name: str) -> str:
     return f"{Path(where).resolve()}:{attribute}" if where.endswith(".py") else name
 
 
-__all__ = ["ALL_TASKS", "TaskError", "canonical_name", "factory", "load"]
+__all__ = ["ALL_TASKS", "TaskError", "canonical_name", "changed_defaults", "factory", "load"]
 
 # Gymnasium: gymnasium.make("chaos_mj/ReachAvoid-v0", task=NAME, **options) (tasks/gym_env.py).
 # A string entry point, so shimmy is imported only when such an environment is made.

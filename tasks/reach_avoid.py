@@ -37,7 +37,11 @@ from chaos_mj.tasks.arena import (  # noqa: F401 (Physics & co. are part of this
 )
 from chaos_mj.tasks import placement, variants
 from chaos_mj.tasks.errors import TaskError
-from chaos_mj.tasks.reach_avoid_config import FIELD_HALF_SIZE, ReachAvoidConfig  # noqa: F401
+from chaos_mj.tasks.reach_avoid_config import (  # noqa: F401
+    FIELD_HALF_SIZE,
+    ReachAvoidConfig,
+    changed_defaults,
+)
 from chaos_mj.tasks.vision import OmniVision
 
 SUITE = containers.TaggedTasks()
@@ -164,7 +168,9 @@ class ReachAvoid(ChaosTask):
     def observation_spec(self, physics):
         n = self.config.n_cells * len(self.config.elevations())  # ring-major
         return collections.OrderedDict(
-            goal=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="goal"),
+            # a lone far cell scaled up by goal_drive_floor can read up to the floor itself
+            goal=specs.BoundedArray((n,), np.float64, 0.0,
+                                    max(1.0, self.config.goal_drive_floor), name="goal"),
             obstacle=specs.BoundedArray((n,), np.float64, 0.0, 1.0, name="obstacle"))
 
     def before_step(self, action, physics: Physics) -> None:
@@ -255,6 +261,11 @@ class ReachAvoid(ChaosTask):
         if gap < robot_r + obstacle_r:
             raise TaskError(f"layout puts the robot inside the obstacle (centres {gap:.2f} apart)")
 
+    def goal_cells(self, observation) -> np.ndarray:
+        """The goal sensor's cells in an observation (optional beside ArenaTask: what
+        ``scripts/goal_approach.py`` reports of the goal sensor)."""
+        return np.asarray(observation["goal"])
+
     @property
     def touching_obstacle(self) -> bool:
         return self._contact
@@ -270,7 +281,13 @@ class ReachAvoid(ChaosTask):
             cells = self._vision.read_frame(self._bound[1], origin, self._xmat)
         if self._cell_order is not None:
             cells = cells[:, self._cell_order]
-        return collections.OrderedDict(goal=cells[0], obstacle=cells[1])
+        goal = cells[0]
+        floor = self.config.goal_drive_floor
+        if floor > 0:
+            total = float(goal.sum())
+            if 0 < total < floor:  # a far goal drives the networks as a mid-field one does
+                goal = goal * (floor / total)
+        return collections.OrderedDict(goal=goal, obstacle=cells[1])
 
     def get_reward(self, physics: Physics) -> float:
         if self._reached:
@@ -307,3 +324,6 @@ def environment(task_class=None, random=None, environment_kwargs=None,
 def reach_avoid(random=None, environment_kwargs=None, **options) -> control.Environment:
     """The paper's task; ``options`` are fields of ReachAvoidConfig."""
     return environment(ReachAvoid, random, environment_kwargs, **options)
+
+
+reach_avoid.changed_defaults = changed_defaults  # read by tasks.changed_defaults

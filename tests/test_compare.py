@@ -16,10 +16,10 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = SCRIPTS / "compare.py"
 
 
-def run_compare(out, agents, env_steps, seeds="2", workers="2"):
+def run_compare(out, agents, env_steps, seeds="2", workers="2", flags=()):
     result = subprocess.run(
         [sys.executable, str(SCRIPT), "--agents", agents, "--seeds", seeds, "--env-steps",
-         str(env_steps), "--out", str(out), "--workers", workers],
+         str(env_steps), "--out", str(out), "--workers", workers, *flags],
         capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert result.returncode == 0, result.stderr[-3000:]
     return result.stdout
@@ -45,6 +45,25 @@ def test_short_compare_writes_table_and_plot(tmp_path):
     assert (tmp_path / "compare.png").stat().st_size > 10_000
     episodes = read_rows(tmp_path / "runs" / "noise-seed0" / "episodes.csv")
     assert int(episodes[-1]["env_steps"]) == int(rows[1]["env_steps"])
+
+
+def test_task_options_reach_every_learner_and_bad_ones_are_one_line(tmp_path):
+    import json
+
+    run_compare(tmp_path, "noise,chaotic", env_steps=300, seeds="1",
+                flags=["--task-option", "goal_drive_floor=0", "--task-option",
+                       "time_limit_steps=50"])
+    for agent in ("chaotic", "noise"):
+        saved = json.loads((tmp_path / "runs" / f"{agent}-seed0" / "config.json").read_text())
+        assert saved["run"]["task_options"] == {"goal_drive_floor": 0,
+                                                "time_limit_steps": 50}
+    rows = read_rows(tmp_path / "compare.csv")
+    assert all(int(row["episodes"]) >= 6 for row in rows)  # 50-step episodes at most
+    result = subprocess.run([sys.executable, str(SCRIPT), "--agents", "chaotic", "--out",
+                             str(tmp_path / "bad"), "--task-option", "goal_drive_floor=-1"],
+                            capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "goal_drive_floor must be >= 0" in result.stderr.strip().splitlines()[-1]
 
 
 def test_metrics_helpers():

@@ -40,7 +40,11 @@ def test_registered_on_import_of_tasks():
 
 def test_spaces_are_one_flat_box_and_the_wheel_commands():
     env = make()
-    assert env.observation_space == gymnasium.spaces.Box(0.0, 1.0, (144,), np.float64)
+    # a goal cell can read up to the goal-drive floor (3 by default), an obstacle cell to 1
+    high = np.r_[np.full(72, 3.0), np.ones(72)]
+    assert env.observation_space == gymnasium.spaces.Box(0.0, high, (144,), np.float64)
+    assert make(goal_drive_floor=0.0).observation_space == gymnasium.spaces.Box(
+        0.0, 1.0, (144,), np.float64)
     assert env.action_space == gymnasium.spaces.Box(-0.5, 0.5, (2,), np.float64)
     obs, info = env.reset(seed=0)
     assert obs.shape == (144,) and env.observation_space.contains(obs)

@@ -15,6 +15,14 @@ from chaos_mj import tasks
 from chaos_mj.tasks.reach_avoid import FIELD_HALF_SIZE, Layout
 
 FAR_AWAY = (9.0, -9.0)  # an obstacle spot out of the way of the tests below
+PLAIN = {"goal_drive_floor": 0.0}  # the goal cells as the rays read them, with no floor
+
+
+def with_floor(goal_cells, floor):
+    """The goal cells as `goal_drive_floor` = floor documents them: scaled up to sum to the
+    floor when they sum to less (and to more than 0)."""
+    total = goal_cells.sum()
+    return goal_cells * (floor / total) if 0 < total < floor else goal_cells
 
 
 def make_env(**options):
@@ -162,7 +170,7 @@ def analytic_cells(origin, heading, centre, radius, n_cells=72, rays_per_cell=3,
 
 
 def test_each_sensor_sees_only_its_object_through_walls_and_the_other_object():
-    env = make_env()
+    env = make_env(**PLAIN)
     rng = np.random.default_rng(3)
 
     def check(ts):
@@ -190,7 +198,7 @@ def test_each_sensor_sees_only_its_object_through_walls_and_the_other_object():
 
 
 def test_coverage_cells_read_the_fraction_of_rays_that_hit_at_any_distance():
-    closeness, coverage = make_env(), make_env(cell_value="coverage")
+    closeness, coverage = make_env(**PLAIN), make_env(cell_value="coverage", **PLAIN)
     rng = np.random.default_rng(5)
 
     def check(ts, ts_close):
@@ -215,6 +223,41 @@ def test_coverage_cells_read_the_fraction_of_rays_that_hit_at_any_distance():
     assert ts.observation["goal"][0] == pytest.approx(1.0)
     with pytest.raises(tasks.TaskError, match="cell_value must be one of closeness, coverage"):
         make_env(cell_value="brightness")
+
+
+def test_a_goal_drive_floor_scales_up_a_far_goal_and_leaves_a_near_one():
+    floor = 3.0
+    plain, floored = make_env(**PLAIN), make_env(goal_drive_floor=floor)
+    spec = floored.observation_spec()["goal"]
+    rng = np.random.default_rng(7)
+    scaled = 0
+
+    def check(ts, ts_plain):
+        nonlocal scaled
+        cells, raw = ts.observation["goal"], ts_plain.observation["goal"]
+        spec.validate(cells)
+        total = raw.sum()
+        if total >= floor:  # a near goal reads exactly as before
+            np.testing.assert_array_equal(cells, raw)
+        else:  # the same cells, in the same proportions, summing to the floor
+            scaled += 1
+            np.testing.assert_allclose(cells, raw * (floor / total))
+            assert cells.sum() == pytest.approx(floor)
+        np.testing.assert_array_equal(ts.observation["obstacle"], ts_plain.observation["obstacle"])
+
+    for _ in range(15):
+        check(floored.reset(), plain.reset())
+        for _ in range(3):
+            action = rng.uniform(-0.5, 0.5, 2)
+            check(floored.step(action), plain.step(action))
+    assert scaled > 0  # some layouts put the robot far enough away to be scaled
+    # from the far side of the field the goal lights 2 cells at 1 - 16.5/30: sum 3 after
+    ts = start(floored, (0.0, -9.0), math.pi / 2, obstacle_xy=(6.0, 0.0))
+    assert ts.observation["goal"].sum() == pytest.approx(floor)
+    assert start(plain, (0.0, -9.0), math.pi / 2, obstacle_xy=(6.0, 0.0)).observation[
+        "goal"].sum() < 1.5
+    with pytest.raises(tasks.TaskError, match="goal_drive_floor must be >= 0"):
+        make_env(goal_drive_floor=-1.0)
 
 
 def test_object_at_known_bearing_lights_the_expected_cells():
@@ -248,7 +291,9 @@ def test_mirror_sensors_sees_the_goal_at_the_mirrored_bearing():
         assert int(np.argmax(b.observation["goal"])) == (-expected_cell) % 72
         for name in ("goal", "obstacle"):
             cells = np.arange(72)
-            np.testing.assert_array_equal(b.observation[name], a.observation[name][(-cells) % 72])
+            # (equal up to rounding: the floor scales by a sum taken in another order)
+            np.testing.assert_allclose(b.observation[name], a.observation[name][(-cells) % 72],
+                                       rtol=1e-12, atol=0)
     with pytest.raises(tasks.TaskError, match="mirror_sensors must be true or false"):
         make_env(mirror_sensors="yes")
 
@@ -265,10 +310,10 @@ def test_sensors_flipped_front_to_back_see_the_goal_ahead_behind():
         b = start(flipped, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(6.0, 0.0))
         c = start(turned, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(6.0, 0.0))
         for name in ("goal", "obstacle"):
-            np.testing.assert_array_equal(b.observation[name],
-                                          a.observation[name][(36 - cells) % 72])
-            np.testing.assert_array_equal(c.observation[name],
-                                          a.observation[name][(cells + 18) % 72])
+            np.testing.assert_allclose(b.observation[name],
+                                       a.observation[name][(36 - cells) % 72], rtol=1e-12, atol=0)
+            np.testing.assert_allclose(c.observation[name],
+                                       a.observation[name][(cells + 18) % 72], rtol=1e-12, atol=0)
     with pytest.raises(tasks.TaskError, match="rotate_sensors must be a multiple of the cell"):
         make_env(rotate_sensors=7.0)
 
@@ -336,7 +381,7 @@ def test_a_resized_obstacle_stops_the_robot_at_its_new_surface(radius):
 
 
 def test_resized_goal_and_obstacle_are_seen_at_their_new_size():
-    env = make_env(goal_radius=2.0, obstacle_radius=3.0, goal_position=(0.0, 6.0))
+    env = make_env(goal_radius=2.0, obstacle_radius=3.0, goal_position=(0.0, 6.0), **PLAIN)
     for layout in [((0.0, -8.0), 0.3, (6.0, 0.0)), ((-7.0, 7.0), -2.0, (-2.0, -3.0))]:
         ts = start(env, *layout)
         p = env.physics

@@ -2,9 +2,12 @@
 recorded before the package was restructured (tests/data, written by the previous layout's
 `chaos-mj train --episodes 300 --seed 0` and `chaos-mj train --agent noise --episodes 100
 --seed 1`). The chaotic run was recorded when tau 2 was the default, so it is replayed with
-`--set tau=2`; the other fields it used are still the defaults. The third case pins the
-default since tau 1.5 (recorded by `chaos-mj train --episodes 40 --seed 0` on mujoco 4.0.1,
-the pinned version: mujoco 4.1.0 trains other numbers from the first episode)."""
+`--set tau=2`; the other fields it used are still the defaults. The third case pins tau 1.5
+(recorded by `chaos-mj train --episodes 40 --seed 0` on mujoco 4.0.1, the pinned version:
+mujoco 4.1.0 trains other numbers from the first episode). All three were recorded before
+the goal sensor's drive floor (`goal_drive_floor`, default 3 since issue 15), so they are
+replayed with `--task-option goal_drive_floor=0`; the fourth case pins today's default
+(`chaos-mj train --episodes 40 --seed 0`, mujoco 4.0.1)."""
 
 from pathlib import Path
 
@@ -13,9 +16,11 @@ import pytest
 from chaos_mj.cli import main
 
 DATA = Path(__file__).parent / "data"
-CASES = [("chaotic", 0, 40, ["--set", "tau=2"], "reference_chaotic_seed0_300ep.csv"),
-         ("noise", 1, 25, [], "reference_noise_seed1_100ep.csv"),
-         ("chaotic", 0, 20, [], "reference_chaotic_tau1.5_seed0_40ep.csv")]
+PLAIN = ["--task-option", "goal_drive_floor=0"]  # the goal cells before the floor
+CASES = [("chaotic", 0, 40, ["--set", "tau=2", *PLAIN], "reference_chaotic_seed0_300ep.csv"),
+         ("noise", 1, 25, PLAIN, "reference_noise_seed1_100ep.csv"),
+         ("chaotic", 0, 20, PLAIN, "reference_chaotic_tau1.5_seed0_40ep.csv"),
+         ("chaotic", 0, 20, [], "reference_chaotic_floor3_seed0_40ep.csv")]
 
 
 @pytest.mark.parametrize("agent, seed, episodes, flags, reference", CASES)

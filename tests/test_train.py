@@ -69,6 +69,41 @@ def test_resumed_run_matches_an_uninterrupted_one(tmp_path):
     assert whole == (tmp_path / "crashed" / "metrics.csv").read_bytes()
 
 
+def test_a_run_made_before_a_default_changed_resumes_as_it_was_made(tmp_path):
+    from chaos_mj import tasks
+    from chaos_mj.training import read_run_config
+
+    changed = tasks.changed_defaults("reach_avoid")
+    assert changed["goal_drive_floor"][0] == 0.0  # runs before it read the plain cells
+    before = {name: was for name, (was, now) in changed.items()}
+    # A run made today records today's defaults, and reads back as it was asked for.
+    train(config(episodes=4), tmp_path / "today", progress=False)
+    saved = json.loads((tmp_path / "today" / "config.json").read_text())
+    assert saved["task_defaults"] == {name: now for name, (_, now) in changed.items()}
+    assert read_run_config(tmp_path / "today").task_options == SHORT
+    # A run from before: made with the defaults of its time, which its config.json does not
+    # name (no "task_defaults", no such task options). It must go on with them, exactly
+    # as a run that set them explicitly does.
+    explicit = config(episodes=8, task_options={**SHORT, **before})
+    train(explicit, tmp_path / "explicit", progress=False)
+    train(config(episodes=4, task_options={**SHORT, **before}), tmp_path / "old",
+          progress=False)
+    path = tmp_path / "old" / "config.json"
+    payload = json.loads(path.read_text())
+    del payload["task_defaults"]
+    payload["run"]["task_options"] = dict(SHORT)
+    path.write_text(json.dumps(payload))
+    assert read_run_config(tmp_path / "old").task_options == {**SHORT, **before}
+    train(None, tmp_path / "old", resume=True, progress=False, episodes=8)
+    assert ((tmp_path / "old" / "metrics.csv").read_bytes()
+            == (tmp_path / "explicit" / "metrics.csv").read_bytes())
+    # today's defaults would have trained other episodes (what the mapping above guards)
+    train(config(episodes=8), tmp_path / "now", progress=False)
+    if any(was != now for was, now in changed.values()):
+        assert ((tmp_path / "now" / "metrics.csv").read_bytes()
+                != (tmp_path / "explicit" / "metrics.csv").read_bytes())
+
+
 def test_a_killed_session_keeps_its_time_up_to_the_last_checkpoint(tmp_path):
     def killed_in_episode_7(episode, agent, env, run_dir):
         if episode == 6:

@@ -193,17 +193,18 @@ def test_textures_next_to_the_robot_load_and_are_recorded(tmp_path, monkeypatch)
 
 
 def test_default_cells_match_the_analytic_circle_intersection_to_1e_13():
-    from test_reach_avoid import analytic_cells
+    from test_reach_avoid import analytic_cells, with_floor
 
     env = tasks.load("reach_avoid", seed=5)
+    floor = env.task.config.goal_drive_floor  # the default's floor under the goal cells
     rng = np.random.default_rng(5)
     p = env.physics
     for _ in range(100):
         ts = env.reset()
         for _ in range(3):
             origin, heading = p.sensor_position()[:2], p.robot_heading()
-            np.testing.assert_allclose(ts.observation["goal"], analytic_cells(
-                origin, heading, p.goal_xy(), p.goal_radius()), rtol=0, atol=1e-13)
+            np.testing.assert_allclose(ts.observation["goal"], with_floor(analytic_cells(
+                origin, heading, p.goal_xy(), p.goal_radius()), floor), rtol=0, atol=1e-13)
             np.testing.assert_allclose(ts.observation["obstacle"], analytic_cells(
                 origin, heading, p.obstacle_xy(), p.obstacle_radius()), rtol=0, atol=1e-13)
             ts = env.step(rng.uniform(-0.5, 0.5, 2))

@@ -2,6 +2,7 @@
 
     python scripts/compare.py                                    # 3 seeds, 300k steps each
     python scripts/compare.py --seeds 5 --env-steps 1000000 --agents chaotic,noise,ppo --out runs/compare
+    python scripts/compare.py ... --task-option goal_drive_floor=0   # task options, repeatable
 
 Every learner runs on the same seeds (the run seed gives the task seed, so episode k starts
 from the same layout for every learner) for the same number of environment steps; runs go
@@ -42,6 +43,7 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 
+from chaos_mj import tasks
 from chaos_mj.cli import _variant_flags
 from chaos_mj.errors import UserError
 from chaos_mj.experiments.sweep.stats import (  # the sweep's definitions, shared
@@ -380,9 +382,18 @@ def main(argv: list[str] | None = None) -> int:
                         help="parallel processes (default 2)")
     parser.add_argument("--chaotic-preset", default="default", help="preset of the chaotic learner")
     parser.add_argument("--noise-preset", default="default", help="preset of the noise baseline")
+    parser.add_argument("--task-option", dest="task_options", action="append", default=[],
+                        metavar="NAME=VALUE", help="a task option for every learner (repeatable)")
     _variant_flags.add(parser)
     args = parser.parse_args(argv)
-    variant = _variant_flags.options(args)
+    from chaos_mj.training.config import parse_assignments
+
+    try:
+        variant = {**parse_assignments(args.task_options, "--task-option"),
+                   **_variant_flags.options(args)}
+        tasks.load("reach_avoid", **variant)  # a bad option: one line now, not per job later
+    except UserError as exc:
+        parser.error(str(exc))
 
     if "ppo" in args.agents:
         try:

@@ -33,6 +33,17 @@ TRAILING_COLUMNS = ("return", "mean_abs_td", "mean_output_change", "hidden_satur
 _INT_COLUMNS = {"episode", "steps", "env_steps"}
 
 
+def _changed_defaults(task: str) -> dict:
+    """The task's changed option defaults ({} if it has none, or cannot be found now: making
+    its environment will then say why)."""
+    from chaos_mj import tasks
+
+    try:
+        return tasks.changed_defaults(task)
+    except tasks.TaskError:
+        return {}
+
+
 def metric_columns(facts) -> tuple[str, ...]:
     return LEADING_COLUMNS + tuple(f.column for f in facts) + TRAILING_COLUMNS
 
@@ -78,13 +89,29 @@ class RunDirectory:
         return payload
 
     def read_config(self) -> RunConfig:
+        """The run's RunConfig. A task option whose default changed after the run was made,
+        and that the run did not set, is set to the value the run was made with (the
+        default it recorded in "task_defaults", else the one before the change), so a
+        changed default never changes an earlier run on resume or replay."""
+        payload = self.read_payload()
         try:
-            return RunConfig.from_dict(self.read_payload()["run"])
+            config = RunConfig.from_dict(payload["run"])
         except TypeError as exc:
             raise UserError(f"{self.config_path} is not a valid run config ({exc})") from None
+        recorded = payload.get("task_defaults") or {}
+        kept = {}
+        for name, (before, now) in _changed_defaults(config.task).items():
+            made_with = recorded.get(name, before)
+            if name not in config.task_options and made_with != now:
+                kept[name] = made_with
+        if kept:
+            config.task_options = {**config.task_options, **kept}
+        return config
 
     def write_config(self, config: RunConfig, agent, facts, **extra) -> None:
         payload = {"run": config.to_dict(), "agent_config": agent.config.to_dict(),
+                   "task_defaults": {name: now for name, (_, now)
+                                     in _changed_defaults(config.task).items()},
                    "run_name": config.run_name(),
                    "episode_facts": [list(fact) for fact in facts],
                    "metrics_columns": list(metric_columns(facts)), **extra}

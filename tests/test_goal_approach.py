@@ -1,0 +1,53 @@
+"""scripts/goal_approach.py: a policy's approach to the goal by distance."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from chaos_mj.experiments.goal_approach import goal_approach
+from chaos_mj.training import RunConfig, train
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "goal_approach.py"
+
+
+def checkpoint(tmp_path, name, **agent_options):
+    config = RunConfig(seed=3, episodes=1, agent_options=agent_options,
+                       task_options={"time_limit_steps": 120})
+    run_dir = tmp_path / name
+    train(config, run_dir=run_dir, progress=False)
+    return run_dir / "checkpoints" / "ep000001.npz"
+
+
+def test_the_bands_account_for_every_step_and_a_silent_robot_never_approaches(tmp_path):
+    trained = checkpoint(tmp_path, "moving")
+    moving = goal_approach(trained, episodes=2, seed=1)
+    assert sum(row["steps"] for row in moving) == 2 * 120  # two time-outs of 120 steps
+    assert {row["outcome"] for row in moving} == {"timed out"}
+    assert max(row["speed"] for row in moving) > 0.02
+    for row in moving:
+        assert -0.21 <= row["approach"] <= row["speed"] + 1e-9  # no faster than it moves
+        assert row["goal_cells"] > 0 and row["goal_sum"] > 0
+    assert goal_approach(trained, episodes=2, seed=1) == moving  # the same layouts again
+    # W_out = 0: zero wheel commands, so the robot neither moves nor has a heading
+    silent = goal_approach(checkpoint(tmp_path, "silent", output_weight_scale=0.0),
+                           episodes=2, seed=1)
+    for row in silent:
+        assert abs(row["approach"]) < 1e-3 and row["speed"] < 1e-3
+        assert np.isnan(row["heading"])
+
+
+def test_the_script_prints_the_bands_and_bad_input_is_one_error_line(tmp_path):
+    run_dir = checkpoint(tmp_path, "run").parents[1]
+    result = subprocess.run([sys.executable, str(SCRIPT), str(run_dir), "--episodes", "1"],
+                            capture_output=True, text=True, cwd=ROOT, check=True)
+    rows = [line for line in result.stdout.splitlines() if line.startswith("| ")]
+    assert rows[0].startswith("| goal distance (m)") and len(rows) >= 2
+    for flags, message in (([str(tmp_path / "nothing")], "no run directory or checkpoint"),
+                           ([str(run_dir), "--episodes", "0"], "must be positive")):
+        result = subprocess.run([sys.executable, str(SCRIPT), *flags],
+                                capture_output=True, text=True, cwd=ROOT)
+        assert result.returncode == 2 and "Traceback" not in result.stderr
+        assert message in result.stderr.strip().splitlines()[-1]
