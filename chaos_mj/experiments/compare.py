@@ -43,7 +43,6 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 
-from chaos_mj import tasks
 from chaos_mj.cli import _variant_flags
 from chaos_mj.errors import UserError
 from chaos_mj.experiments.sweep.stats import (  # the sweep's definitions, shared
@@ -386,12 +385,13 @@ def main(argv: list[str] | None = None) -> int:
                         metavar="NAME=VALUE", help="a task option for every learner (repeatable)")
     _variant_flags.add(parser)
     args = parser.parse_args(argv)
+    from chaos_mj.training import RunConfig, make_env
     from chaos_mj.training.config import parse_assignments
 
     try:
         variant = {**parse_assignments(args.task_options, "--task-option"),
                    **_variant_flags.options(args)}
-        tasks.load("reach_avoid", **variant)  # a bad option: one line now, not per job later
+        make_env(RunConfig(task_options=variant))  # bad task options fail here, not in a worker
     except UserError as exc:
         parser.error(str(exc))
 

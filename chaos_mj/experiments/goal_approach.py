@@ -70,8 +70,6 @@ def goal_approach(checkpoint_path: Path, episodes: int = 100, seed: int = 999,
         for t in range(len(distance)):
             per_step.append((bool(stats.success), distance[t], approach[t], length[t],
                              cosine[t] if length[t] >= MOVED else np.nan, *sensed[t]))
-    if not per_step:
-        raise UserError("the rollouts made no step")
     table = np.array(per_step, dtype=float)
     rows = []
     for lo, hi in bands:
