@@ -201,13 +201,13 @@ class ReproduceSettings:
 
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     """Run seeds, trained in parallel: 5, so that every claim gets a verdict over seeds."""
-    episodes: int = 1500
-    """Learning episodes per seed (1500 rather than 5000 keeps the default run near 30 min
-    on 2 cores; with tau 1.5, 2500 and 1500 after the change took 47 min;
-    docs/reproduction.md)."""
-    change_episodes: int = 800
+    episodes: int = 1000
+    """Learning episodes per seed (1000 rather than 5000 keeps the default run near 30 min
+    on 2 cores: 35.8 min on the floored goal cells; 1500 and 800 after the change took
+    57 min, with a test run beside it; docs/reproduction.md, "Defaults and wall time")."""
+    change_episodes: int = 500
     """Episodes of the same agent after the environment change, and of the fresh agent on
-    the changed task (800: see `episodes`)."""
+    the changed task (500: see `episodes`)."""
     change: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_CHANGE))
     """Task options of the changed environment (on top of `task_options`)."""
     task_options: dict = dataclasses.field(default_factory=dict)

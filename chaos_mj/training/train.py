@@ -161,12 +161,23 @@ def _replace_original(staging: Path) -> Path:
     return original
 
 
-def start_from(source_dir, run_dir, config: RunConfig, hooks: tuple[Hook, ...] = ()) -> RunResult:
-    """Train a new run that starts from `source_dir`'s last checkpoint (learner state and
-    task generator) under `config` (e.g. changed task options). The new run's episodes count
-    from 0 again; config.json records where it started. Hooks also see its episode 0."""
+def start_from(source_dir, run_dir, config: RunConfig, hooks: tuple[Hook, ...] = (),
+               episode: int | None = None) -> RunResult:
+    """Train a new run that starts from `source_dir`'s last checkpoint, or the one of
+    `episode` (learner state and task generator), under `config` (e.g. changed task options
+    or learner fields). The new run's episodes count from 0 again; config.json records where
+    it started. Hooks also see its episode 0."""
     run = RunDirectory(run_dir)
-    saved = checkpoints.load(checkpoints.latest(Path(source_dir) / "checkpoints"))
+    ckpt_dir = Path(source_dir) / "checkpoints"
+    if episode is None:
+        source = checkpoints.latest(ckpt_dir)
+    else:
+        source = ckpt_dir / f"ep{episode:06d}.npz"
+        if not source.is_file():
+            saved_at = checkpoints.episodes_saved(ckpt_dir)
+            raise UserError(f"{source_dir} has no checkpoint of episode {episode} (saved: "
+                            f"{', '.join(map(str, saved_at)) or 'none'})")
+    saved = checkpoints.load(source)
     env = make_env(config)
     agent = make_agent(config, env)
     checkpoints.restore(saved, agent, env)
