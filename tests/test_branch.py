@@ -45,6 +45,16 @@ def test_actor_eta_0_freezes_the_actor_while_the_critic_learns(source, tmp_path)
         "actor_eta": 0}
 
 
+def test_actor_output_eta_scale_0_freezes_the_read_out_alone(source, tmp_path):
+    out = tmp_path / "read_out"
+    assert main([str(source), "--episode", "4", "--episodes", "3", "--out", str(out),
+                 "--set", "actor_output_eta_scale=0"]) == 0
+    start = checkpoint.load(source / "checkpoints" / "ep000004.npz").agent_state
+    end = checkpoint.load(checkpoint.latest(out / "checkpoints")).agent_state
+    np.testing.assert_array_equal(end["W_out"], start["W_out"])
+    assert not np.array_equal(end["W_in"], start["W_in"])
+
+
 @pytest.mark.parametrize("flags, message", [
     (["--episode", "3"], "has no checkpoint of episode 3 (saved: 0, 4, 8)"),
     (["--episode", "4", "--set", "no_such_field=1"], "no_such_field"),

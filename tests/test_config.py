@@ -97,6 +97,7 @@ def test_int_is_fine_for_float():
         ("critic_lambda", 1.01),
         ("tau", 0.5),
         ("actor_eta", -0.01),
+        ("actor_output_eta_scale", -1.0),
         ("feedback_weight_scale", -1.0),
         ("critic_eta", float("nan")),
         ("critic_bias_eta_scale", -0.5),

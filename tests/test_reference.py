@@ -18,6 +18,7 @@ CASES = [
                             "critic_value_offset": 0.2}),
     ("chaotic", "default", {"refractoriness": 0.7, "refractory_decay": 0.6}),
     ("chaotic", "default", {"refractoriness": 0.4, "reset_hidden_each_episode": True}),
+    ("chaotic", "default", {"actor_output_eta_scale": 0.3, "actor_bias_eta_scale": 0.5}),
     ("noise", "default", {}), ("noise", "bptt", {}),
     ("noise", "bptt", {"train_feedback": True, "reset_hidden_each_episode": True,
                        "noise_sigma": 0.6}),

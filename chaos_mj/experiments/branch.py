@@ -1,7 +1,8 @@
 """Branch a run at one of its checkpoints with learner fields changed: what causes a change
 in learning from there on?
 
-    python scripts/branch_run.py RUN_DIR --episode 2000 --episodes 1500 --out DIR [--set FIELD=VALUE ...]
+    python scripts/branch_run.py RUN_DIR --episode 2000 --episodes 1500 --out DIR \
+        [--set FIELD=VALUE ...] [--block 250]
 
 A new run directory (DIR) starts from RUN_DIR's checkpoint of `--episode` (learner state and
 the task's layout generator, `chaos_mj.training.start_from`) and trains `--episodes` more

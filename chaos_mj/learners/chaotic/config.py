@@ -70,6 +70,14 @@ class AgentConfig(ConfigFields):
     """Actor learning rate: W += actor_eta * TD_t * C_t. Default 0.03 (tuned on the MuJoCo
     task, see README "Learning results"); paper form 0.003."""
 
+    actor_output_eta_scale: float = 1.0
+    """Multiplies actor_eta for the output layer (W_out, and b_out on top of
+    actor_bias_eta_scale): W_out += actor_eta * actor_output_eta_scale * TD_t * C_out_t. 1
+    trains both layers at one rate, as the paper; 0 freezes the read-out while W_in learns.
+    0 shows that the read-out's updates drive the late drift (docs/learning_history.md,
+    "The late drift is the actor's own learning"); 0.1 from the start is screened there on
+    two seeds ("A slower read-out from the start"). Default 1."""
+
     actor_bias_eta_scale: float = 0.0
     """Multiplies actor_eta for the actor's biases (trained as connections from a constant
     input 1, with their own traces). 1 trains them like every other connection; 0 freezes
@@ -133,8 +141,8 @@ class AgentConfig(ConfigFields):
         self.check_ranges(
             non_negative=("feedback_weight_scale", "input_weight_scale", "output_weight_scale",
                           "critic_input_weight_scale", "critic_output_weight_scale",
-                          "actor_eta", "actor_bias_eta_scale", "critic_eta",
-                          "critic_bias_eta_scale", "refractoriness"),
+                          "actor_eta", "actor_output_eta_scale", "actor_bias_eta_scale",
+                          "critic_eta", "critic_bias_eta_scale", "refractoriness"),
             unit_interval=("gamma", "critic_lambda"),
         )
         return self

@@ -44,6 +44,7 @@ ChaoticActor = namedtuple("ChaoticActor", [
 ChaoticParams = namedtuple("ChaoticParams", [
     "leak", "decay", "critic_value_offset", "actor_eta", "actor_bias_eta_scale",
     "critic_eta", "critic_bias_eta_scale", "gamma", "refractoriness", "refractory_decay",
+    "actor_output_eta_scale",
 ])  # fmt: skip
 """Constants of a run: leak = 1/tau, decay = gamma * critic_lambda, the rest config fields."""
 
@@ -107,15 +108,16 @@ def actor_act(actor, params, s):
 
 
 @njit(cache=True, inline="always")
-def actor_learn(actor, rate, bias_rate):
+def actor_learn(actor, rate, bias_rate, output_scale):
     """Actor update on every trained connection:  W += rate * C,  b += bias_rate * c_b,
-    rate = actor_eta * TD_t, bias_rate = rate * actor_bias_eta_scale (0 freezes the biases).
+    rate = actor_eta * TD_t, bias_rate = rate * actor_bias_eta_scale (0 freezes the biases),
+    the output layer's two times output_scale = actor_output_eta_scale (1: one rate).
     The feedback weights W_fb are never trained."""
     shared.add_scaled_matrix(actor.W_in, actor.C_in, rate)
-    shared.add_scaled_matrix(actor.W_out, actor.C_out, rate)
+    shared.add_scaled_matrix(actor.W_out, actor.C_out, rate * output_scale)
     if bias_rate != 0.0:
         shared.add_scaled_vector(actor.b_in, actor.c_b_in, bias_rate)
-        shared.add_scaled_vector(actor.b_out, actor.c_b_out, bias_rate)
+        shared.add_scaled_vector(actor.b_out, actor.c_b_out, bias_rate * output_scale)
 
 
 @njit(cache=True, inline="always")
@@ -135,7 +137,8 @@ def observe_step(actor, critic, params, value, reward, s_next, discount, last, l
 
         1) TD_t = r_{t+1} + gamma * discount * V(s_{t+1}) - V(s_t)   (current critic weights;
            `value` is the cached V(s_t))
-        2) if learn:  W += actor_eta TD_t C_t  (actor; biases at actor_eta * bias scale),
+        2) if learn:  W += actor_eta TD_t C_t  (actor; biases at actor_eta * bias scale, the
+                      output layer times actor_output_eta_scale),
                       w += critic_eta TD_t e_t  (critic; output bias at critic_eta * its scale)
         3) if not last:  act on s_{t+1} (new hidden state, outputs, traces) and compute
            V(s_{t+1}) and its gradient with the updated critic, for the next TD.
@@ -147,7 +150,8 @@ def observe_step(actor, critic, params, value, reward, s_next, discount, last, l
                                      reward, s_next, discount)
     if learn:
         actor_learn(actor, params.actor_eta * td,
-                    params.actor_eta * params.actor_bias_eta_scale * td)
+                    params.actor_eta * params.actor_bias_eta_scale * td,
+                    params.actor_output_eta_scale)
         shared.critic_learn(critic, params.critic_eta * td,
                             params.critic_eta * params.critic_bias_eta_scale * td)
     if last:

@@ -64,7 +64,8 @@ class ChaoticActorCritic(RecurrentActorCritic):
             critic_value_offset=config.critic_value_offset, actor_eta=config.actor_eta,
             actor_bias_eta_scale=config.actor_bias_eta_scale, critic_eta=config.critic_eta,
             critic_bias_eta_scale=config.critic_bias_eta_scale, gamma=config.gamma,
-            refractoriness=config.refractoriness, refractory_decay=config.refractory_decay)
+            refractoriness=config.refractoriness, refractory_decay=config.refractory_decay,
+            actor_output_eta_scale=config.actor_output_eta_scale)
         # With refractoriness the dynamics' state is (u, R); without it R stays 0 and is not
         # part of the state. Either way the Lyapunov measures perturb u alone, as the paper.
         self._refractory = config.refractoriness != 0.0

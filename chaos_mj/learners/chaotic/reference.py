@@ -24,7 +24,7 @@ Causality traces, updated on every action (C = 0 at every episode start)::
 on s_{t+1}; traces up to step t)::
 
     W_in  += eta_a TD_t C_in             b_in  += eta_a kappa_a TD_t c_b_in
-    W_out += eta_a TD_t C_out            b_out += eta_a kappa_a TD_t c_b_out
+    W_out += eta_a TD_t C_out nu_a       b_out += eta_a kappa_a TD_t c_b_out nu_a
 
 The reported output change is mean_k |do_t,k|.
 
@@ -42,6 +42,7 @@ Symbols (beyond those of `chaos_mj.learners.reference`)
     k_r         config refractory_decay                        its decay
     eta_a       config actor_eta                               actor's learning rate
     kappa_a     config actor_bias_eta_scale                    factor on eta_a for the biases
+    nu_a        config actor_output_eta_scale                  factor on eta_a for W_out, b_out
     a_t         last_action                     (n_out,)       action
     low, high   action_low, action_high         (n_out,)       action bounds
     mean|do_t|  last_output_change                             size of the output change
@@ -91,8 +92,10 @@ class ChaoticReference(ReferenceLearner):
     def _learn_actor(self, td) -> None:
         cfg, p = self.config, self.p
         for weight, trace, bias_trace, bias in TRACES:
-            p[weight] = p[weight] + cfg.actor_eta * td * p[trace]
-            p[bias] = p[bias] + cfg.actor_eta * cfg.actor_bias_eta_scale * td * p[bias_trace]
+            layer = cfg.actor_output_eta_scale if weight == "W_out" else 1.0
+            p[weight] = p[weight] + cfg.actor_eta * td * layer * p[trace]
+            p[bias] = (p[bias]
+                       + cfg.actor_eta * cfg.actor_bias_eta_scale * td * layer * p[bias_trace])
 
     def action(self):
         o = self.p["o"]
