@@ -32,25 +32,25 @@ def test_a_branch_with_no_override_repeats_the_run_after_its_checkpoint(source, 
     assert blocks(tmp_path / "same", 2) == blocks(source, 2, first=4)
 
 
-def test_actor_eta_0_freezes_the_actor_while_the_critic_learns(source, tmp_path):
-    out = tmp_path / "frozen"
+def branched_weights(source, out, override):
+    """(weights at the source's episode 4, weights after a 3-episode branch with override)."""
     assert main([str(source), "--episode", "4", "--episodes", "3", "--out", str(out),
-                 "--set", "actor_eta=0"]) == 0
+                 "--set", override]) == 0
     start = checkpoint.load(source / "checkpoints" / "ep000004.npz").agent_state
-    end = checkpoint.load(checkpoint.latest(out / "checkpoints")).agent_state
+    return start, checkpoint.load(checkpoint.latest(out / "checkpoints")).agent_state
+
+
+def test_actor_eta_0_freezes_the_actor_while_the_critic_learns(source, tmp_path):
+    start, end = branched_weights(source, tmp_path / "frozen", "actor_eta=0")
     for name in ("W_in", "W_out"):
         np.testing.assert_array_equal(end[name], start[name])
     assert not np.array_equal(end["critic_w_out"], start["critic_w_out"])
-    assert json.loads((out / "config.json").read_text())["run"]["agent_options"] == {
-        "actor_eta": 0}
+    saved = json.loads((tmp_path / "frozen" / "config.json").read_text())
+    assert saved["run"]["agent_options"] == {"actor_eta": 0}
 
 
 def test_actor_output_eta_scale_0_freezes_the_read_out_alone(source, tmp_path):
-    out = tmp_path / "read_out"
-    assert main([str(source), "--episode", "4", "--episodes", "3", "--out", str(out),
-                 "--set", "actor_output_eta_scale=0"]) == 0
-    start = checkpoint.load(source / "checkpoints" / "ep000004.npz").agent_state
-    end = checkpoint.load(checkpoint.latest(out / "checkpoints")).agent_state
+    start, end = branched_weights(source, tmp_path / "read_out", "actor_output_eta_scale=0")
     np.testing.assert_array_equal(end["W_out"], start["W_out"])
     assert not np.array_equal(end["W_in"], start["W_in"])
 
