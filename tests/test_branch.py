@@ -58,6 +58,7 @@ def test_actor_output_eta_scale_0_freezes_the_read_out_alone(source, tmp_path):
 @pytest.mark.parametrize("flags, message", [
     (["--episode", "3"], "has no checkpoint of episode 3 (saved: 0, 4, 8)"),
     (["--episode", "4", "--set", "no_such_field=1"], "no_such_field"),
+    (["--episode", "4", "--episodes", "0"], "episodes must be a positive integer, got 0"),
 ])
 def test_bad_input_gets_one_line_and_exit_2(source, tmp_path, capsys, flags, message):
     out = tmp_path / "bad"

@@ -50,7 +50,7 @@ def plot_run(run_dir: Path, out: Path | None = None, trajectories: bool = True) 
         picks = sorted({saved[0], min(saved, key=lambda e: abs(e - saved[-1] / 2)), saved[-1]})
         panels = []
         for episode in picks:
-            path = run_dir / "checkpoints" / f"ep{episode:06d}.npz"
+            path = checkpoint.path_of(run_dir / "checkpoints", episode)
             _, rollouts = rollouts_module.checkpoint_trajectories(path)
             panels.append((f"episode {episode}", rollouts))
         paths.append(plots.trajectories(panels, out / "trajectories.png",

@@ -31,14 +31,13 @@ def branch(source: Path, episode: int, out: Path, episodes: int,
     from chaos_mj.training import read_run_config, start_from
 
     source, out = Path(source), Path(out)
-    if episodes < 1:
-        raise UserError(f"--episodes must be positive, got {episodes}")
     if out.exists():
         raise UserError(f"{out} exists: pick a new --out (a branch never replaces a run), or "
                         f"continue that branch with `chaos-mj train --resume {out}`")
     config = read_run_config(source)
     config = dataclasses.replace(config, episodes=episodes,
-                                 agent_options={**config.agent_options, **(overrides or {})})
+                                 agent_options={**config.agent_options, **(overrides or {})}
+                                 ).validate()  # e.g. episodes < 1: refused before any file
     start_from(source, out, config, episode=episode)
     return out
 

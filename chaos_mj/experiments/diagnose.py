@@ -161,7 +161,7 @@ def main() -> None:
     print("| " + " | ".join(columns) + " |")
     print("|" + "---|" * len(columns))
     for episode in saved[::args.every]:
-        path = args.run_dir / "checkpoints" / f"ep{episode:06d}.npz"
+        path = checkpoint.path_of(args.run_dir / "checkpoints", episode)
         try:
             r = diagnose(path, args.episodes, args.seed)
         except UserError as exc:

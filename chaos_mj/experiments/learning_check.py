@@ -57,7 +57,7 @@ def check_run(job: tuple[str, int, int, int | None]) -> dict:
         raise UserError(f"{run_dir} has no checkpoint at episode {len(rows)}: pick --episodes "
                         "at one of its checkpoints (a finished run's length, or a multiple of "
                         "its checkpoint_every)")
-    last = run_dir / "checkpoints" / f"ep{saved[-1]:06d}.npz"
+    last = checkpoints.path_of(run_dir / "checkpoints", saved[-1])
     milestone = episodes_to_success(rows)
     last_success, last_steps = final_stats(rows, LAST)
     row = {"run": str(run_dir), "seed": config.seed, "episodes": len(rows),
@@ -71,7 +71,7 @@ def check_run(job: tuple[str, int, int, int | None]) -> dict:
         env = make_env(config)
         exponents = []
         for episode in picks:
-            agent = load_agent(run_dir / "checkpoints" / f"ep{episode:06d}.npz").agent
+            agent = load_agent(checkpoints.path_of(run_dir / "checkpoints", episode)).agent
             result = measure_lyapunov(agent, env)
             exponents.append((episode, result.closed_loop, result.benettin))
         row["lyapunov"] = exponents

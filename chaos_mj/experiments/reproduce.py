@@ -181,7 +181,7 @@ def _trajectories(seed, learn_dir, change_dir, seed_dir, figure_dir) -> str:
                f"re-learned\nep {last} + {change_eps[-1]}")]
     summaries, panels = {}, []
     for key, run_dir, episode, label in picks:
-        path = run_dir / "checkpoints" / f"ep{episode:06d}.npz"
+        path = checkpoint.path_of(run_dir / "checkpoints", episode)
         _, rollouts = rollouts_module.checkpoint_trajectories(path)
         summaries[key] = {"episode": episode, **rollouts_module.summarise_trajectories(rollouts)}
         panels.append((label, rollouts))

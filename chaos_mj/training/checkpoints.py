@@ -40,6 +40,11 @@ def save(ckpt_dir: Path, agent, env, episode: int, env_steps: int) -> Path:
     return save_snapshot(ckpt_dir, snapshot(agent, env, episode, env_steps))
 
 
+def path_of(ckpt_dir: Path, episode: int) -> Path:
+    """Where the checkpoint of `episode` lives in ``ckpt_dir`` (whether or not it exists)."""
+    return Path(ckpt_dir) / f"ep{episode:06d}.npz"
+
+
 def save_snapshot(ckpt_dir: Path, snap: Snapshot) -> Path:
     ckpt_dir = Path(ckpt_dir)
     ckpt_dir.mkdir(parents=True, exist_ok=True)
@@ -51,8 +56,8 @@ def save_snapshot(ckpt_dir: Path, snap: Snapshot) -> Path:
         arrays.update(task_random_keys=np.asarray(keys, dtype=np.uint32),
                       task_random_pos=np.array(pos), task_random_has_gauss=np.array(has_gauss),
                       task_random_cached_gaussian=np.array(cached))
-    path = ckpt_dir / f"ep{snap.episode:06d}.npz"
-    tmp = ckpt_dir / f".ep{snap.episode:06d}.npz.tmp"
+    path = path_of(ckpt_dir, snap.episode)
+    tmp = ckpt_dir / f".{path.name}.tmp"
     with open(tmp, "wb") as f:
         np.savez(f, **arrays)
         f.flush()

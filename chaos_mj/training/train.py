@@ -172,7 +172,7 @@ def start_from(source_dir, run_dir, config: RunConfig, hooks: tuple[Hook, ...] =
     if episode is None:
         source = checkpoints.latest(ckpt_dir)
     else:
-        source = ckpt_dir / f"ep{episode:06d}.npz"
+        source = checkpoints.path_of(ckpt_dir, episode)
         if not source.is_file():
             saved_at = checkpoints.episodes_saved(ckpt_dir)
             raise UserError(f"{source_dir} has no checkpoint of episode {episode} (saved: "
