@@ -104,6 +104,42 @@ def test_a_run_made_before_a_default_changed_resumes_as_it_was_made(tmp_path):
                 != (tmp_path / "explicit" / "metrics.csv").read_bytes())
 
 
+def test_a_run_made_before_a_learner_default_changed_resumes_as_it_was_made(
+        tmp_path, monkeypatch):
+    import dataclasses
+
+    from chaos_mj import learners
+    from chaos_mj.training import read_run_config
+
+    # tau's default went 2 -> 1.5 (issue 15): a default run of before recorded tau 2 in its
+    # resolved learner config, and nothing in its options.
+    assert learners.learner_spec("chaotic").presets["default"].tau != 2.0
+    explicit = config(episodes=8, agent_options={"tau": 2.0})
+    train(explicit, tmp_path / "explicit", progress=False)
+    train(config(episodes=4, agent_options={"tau": 2.0}), tmp_path / "old", progress=False)
+    path = tmp_path / "old" / "config.json"
+    payload = json.loads(path.read_text())
+    assert payload["agent_config"]["tau"] == 2.0
+    payload["run"]["agent_options"] = {}
+    path.write_text(json.dumps(payload))
+    assert read_run_config(tmp_path / "old").agent_options == {"tau": 2.0}
+    train(None, tmp_path / "old", resume=True, progress=False, episodes=8)
+    assert ((tmp_path / "old" / "metrics.csv").read_bytes()
+            == (tmp_path / "explicit" / "metrics.csv").read_bytes())
+    # A run made today reads back as asked (nothing pinned).
+    train(config(episodes=2), tmp_path / "today", progress=False)
+    assert read_run_config(tmp_path / "today").agent_options == {}
+    # A field added after the run was made (missing from its record) takes the value the
+    # learner names for such runs, and only where it names one.
+    del payload["agent_config"]["refractoriness"]
+    path.write_text(json.dumps(payload))
+    assert read_run_config(tmp_path / "old").agent_options == {"tau": 2.0}
+    spec = learners.learner_spec("chaotic")
+    monkeypatch.setitem(learners.LEARNERS, "chaotic",
+                        dataclasses.replace(spec, earlier_values={"refractoriness": 0.5}))
+    assert read_run_config(tmp_path / "old").agent_options == {"tau": 2.0, "refractoriness": 0.5}
+
+
 def test_a_killed_session_keeps_its_time_up_to_the_last_checkpoint(tmp_path):
     def killed_in_episode_7(episode, agent, env, run_dir):
         if episode == 6:

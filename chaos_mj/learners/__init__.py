@@ -41,6 +41,10 @@ class LearnerSpec:
     learner_class: type
     config_class: type
     presets: dict
+    earlier_values: dict = dataclasses.field(default_factory=dict)
+    """Config fields added after runs were first recorded -> the value such a run (whose
+    recorded config lacks the field) was trained with; needed only once a field's default
+    differs from that value (`RunDirectory.read_config` pins it)."""
 
     def make_config(self, preset: str, overrides: dict[str, Any]):
         if preset not in self.presets:

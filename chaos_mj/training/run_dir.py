@@ -23,6 +23,7 @@ import os
 import time
 from pathlib import Path
 
+from chaos_mj import learners
 from chaos_mj.errors import UserError
 from chaos_mj.training.config import RunConfig
 
@@ -42,6 +43,20 @@ def _changed_defaults(task: str) -> dict:
         return tasks.changed_defaults(task)
     except tasks.TaskError:
         return {}
+
+
+def _learner_fields_made_with(config: RunConfig, recorded) -> dict:
+    """The learner fields the run did not set whose value today (its preset and options)
+    differs from the one it was made with: the resolved config it recorded ("agent_config"),
+    or for a field added since, the value its learner gives runs made before the field
+    existed (`LearnerSpec.earlier_values`). {} for a run that recorded no learner config."""
+    if not isinstance(recorded, dict):
+        return {}
+    spec = learners.learner_spec(config.agent)
+    now = spec.make_config(config.preset, config.agent_options).to_dict()
+    made_with = {name: recorded.get(name, spec.earlier_values.get(name, value))
+                 for name, value in now.items() if name not in config.agent_options}
+    return {name: value for name, value in made_with.items() if value != now[name]}
 
 
 def metric_columns(facts) -> tuple[str, ...]:
@@ -91,8 +106,9 @@ class RunDirectory:
     def read_config(self) -> RunConfig:
         """The run's RunConfig. A task option whose default changed after the run was made,
         and that the run did not set, is set to the value the run was made with (the
-        default it recorded in "task_defaults", else the one before the change), so a
-        changed default never changes an earlier run on resume or replay."""
+        default it recorded in "task_defaults", else the one before the change); so is a
+        learner field (the value it recorded in "agent_config"). A changed default never
+        changes an earlier run on resume or replay."""
         payload = self.read_payload()
         try:
             config = RunConfig.from_dict(payload["run"])
@@ -106,6 +122,9 @@ class RunDirectory:
                 kept[name] = made_with
         if kept:
             config.task_options = {**config.task_options, **kept}
+        pinned = _learner_fields_made_with(config, payload.get("agent_config"))
+        if pinned:
+            config.agent_options = {**config.agent_options, **pinned}
         return config
 
     def write_config(self, config: RunConfig, agent, facts, **extra) -> None:
