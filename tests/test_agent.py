@@ -59,11 +59,12 @@ class ReferenceLearner:
     """Plain numpy transcription of the method's equations (independent of the kernels)."""
 
     def __init__(self, p, tau, gamma, lam, eta_actor, eta_critic, offset, bias_scale=1.0,
-                 critic_bias_scale=1.0):
+                 critic_bias_scale=1.0, output_scale=1.0):
         self.p = {k: np.array(v, dtype=float) for k, v in p.items()}
         self.tau, self.gamma, self.lam = tau, gamma, lam
         self.eta_actor, self.eta_critic, self.offset = eta_actor, eta_critic, offset
         self.bias_scale, self.critic_bias_scale = bias_scale, critic_bias_scale
+        self.output_scale = output_scale  # the read-out's (W_out, b_out) factor on eta_actor
 
     def value_and_gradient(self, s):
         p = self.p
@@ -105,10 +106,10 @@ class ReferenceLearner:
         p = self.p
         value_next, _ = self.value_and_gradient(s_next)
         self.td = r + self.gamma * discount * value_next - self.value
-        for w, c in (("W_in", "C_in"), ("W_out", "C_out")):
-            p[w] = p[w] + self.eta_actor * self.td * p[c]
-        for b, c in (("b_in", "c_b_in"), ("b_out", "c_b_out")):
-            p[b] = p[b] + self.eta_actor * self.bias_scale * self.td * p[c]
+        for w, c, layer in (("W_in", "C_in", 1.0), ("W_out", "C_out", self.output_scale)):
+            p[w] = p[w] + self.eta_actor * layer * self.td * p[c]
+        for b, c, layer in (("b_in", "c_b_in", 1.0), ("b_out", "c_b_out", self.output_scale)):
+            p[b] = p[b] + self.eta_actor * layer * self.bias_scale * self.td * p[c]
         for name in ("W_in", "b_in", "w_out", "b_out"):
             rate = self.eta_critic * (self.critic_bias_scale if name == "b_out" else 1.0)
             p["critic_" + name] = p["critic_" + name] + rate * self.td * p["elig_" + name]
@@ -127,20 +128,22 @@ def tiny_weights():
     }  # fmt: skip
 
 
-@pytest.mark.parametrize("tau, lam, bias_scale, critic_bias_scale", [
-    (1.0, 0.0, 1.0, 1.0), (2.0, 0.0, 1.0, 1.0), (2.0, 0.6, 1.0, 1.0), (2.0, 0.6, 0.2, 1.0),
-    (1.0, 0.0, 0.0, 1.0), (2.0, 0.6, 0.2, 0.1), (2.0, 0.6, 0.2, 0.0)])
-def test_two_steps_match_the_equations(tau, lam, bias_scale, critic_bias_scale):
+@pytest.mark.parametrize("tau, lam, bias_scale, critic_bias_scale, output_scale", [
+    (1.0, 0.0, 1.0, 1.0, 1.0), (2.0, 0.0, 1.0, 1.0, 1.0), (2.0, 0.6, 1.0, 1.0, 1.0),
+    (2.0, 0.6, 0.2, 1.0, 1.0), (1.0, 0.0, 0.0, 1.0, 1.0), (2.0, 0.6, 0.2, 0.1, 1.0),
+    (2.0, 0.6, 0.2, 0.0, 1.0), (1.5, 0.9, 0.5, 0.1, 0.1), (1.5, 0.9, 0.0, 0.1, 0.0)])
+def test_two_steps_match_the_equations(tau, lam, bias_scale, critic_bias_scale, output_scale):
     cfg = preset(
         "default", n_hidden=2, n_critic_hidden=2, tau=tau, critic_lambda=lam, gamma=0.9,
         actor_eta=0.05, critic_eta=0.2, critic_value_offset=0.3, actor_bias_eta_scale=bias_scale,
-        critic_bias_eta_scale=critic_bias_scale,
+        critic_bias_eta_scale=critic_bias_scale, actor_output_eta_scale=output_scale,
     )  # fmt: skip
     agent = ChaoticActorCritic(cfg, n_inputs=2, n_outputs=1, seed=0)
     state = agent.state_dict()
     state.update({k: np.array(v, dtype=float) for k, v in tiny_weights().items()})
     agent.load_state_dict(state)
-    ref = ReferenceLearner(state, tau, 0.9, lam, 0.05, 0.2, 0.3, bias_scale, critic_bias_scale)
+    ref = ReferenceLearner(state, tau, 0.9, lam, 0.05, 0.2, 0.3, bias_scale, critic_bias_scale,
+                           output_scale)
 
     s0, s1, s2 = np.array([0.7, 0.0]), np.array([0.2, 0.9]), np.array([0.0, 0.4])
     np.testing.assert_allclose(agent.begin_episode(s0), ref.begin_episode(s0), rtol=1e-13)
@@ -456,7 +459,8 @@ def test_one_step_exponent_of_the_network():
 
 
 def test_actor_update_follows_td_times_trace():
-    """W_after - W_before = eta * TD * C: a positive TD raises weights whose trace is positive."""
+    """W_after - W_before = eta * TD * C (the read-out's eta times actor_output_eta_scale): a
+    positive TD raises weights whose trace is positive."""
     # The default freezes the actor's biases; train them here so every connection is checked.
     agent = ChaoticActorCritic(preset("default", actor_bias_eta_scale=0.2), N_IN, N_OUT, seed=6)
     s = sparse_observation()
@@ -470,6 +474,7 @@ def test_actor_update_follows_td_times_trace():
     cfg = agent.config
     for w, c in (("W_in", "C_in"), ("b_in", "c_b_in"), ("W_out", "C_out"), ("b_out", "c_b_out")):
         rate = cfg.actor_eta * (cfg.actor_bias_eta_scale if w.startswith("b_") else 1.0)
+        rate *= cfg.actor_output_eta_scale if w.endswith("_out") else 1.0
         np.testing.assert_allclose(after[w] - before[w], rate * td * before[c], atol=1e-15)
         positive, negative = before[c] > 1e-6, before[c] < -1e-6
         assert np.all(after[w][positive] > before[w][positive])

@@ -59,11 +59,30 @@ def test_task_options_reach_every_learner_and_bad_ones_are_one_line(tmp_path):
                                                 "time_limit_steps": 50}
     rows = read_rows(tmp_path / "compare.csv")
     assert all(int(row["episodes"]) >= 6 for row in rows)  # 50-step episodes at most
-    result = subprocess.run([sys.executable, str(SCRIPT), "--agents", "chaotic", "--out",
-                             str(tmp_path / "bad"), "--task-option", "goal_drive_floor=-1"],
-                            capture_output=True, text=True, cwd=ROOT)
-    assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert "goal_drive_floor must be >= 0" in result.stderr.strip().splitlines()[-1]
+    for flags, message in ((["--task-option", "goal_drive_floor=-1"],
+                            "goal_drive_floor must be >= 0"),
+                           (["--chaotic-set", "actor_eta=-1"], "actor_eta must be >= 0"),
+                           (["--noise-set", "bogus=1"], "unknown noise agent config field(s): bogus")):
+        result = subprocess.run([sys.executable, str(SCRIPT), "--agents", "chaotic", "--out",
+                                 str(tmp_path / "bad"), *flags],
+                                capture_output=True, text=True, cwd=ROOT)
+        assert result.returncode == 2 and "Traceback" not in result.stderr
+        assert message in result.stderr.strip().splitlines()[-1]
+    assert not (tmp_path / "bad").exists()
+
+
+def test_learner_fields_reach_their_learner_alone(tmp_path):
+    import json
+
+    run_compare(tmp_path, "noise,chaotic", env_steps=300, seeds="1",
+                flags=["--chaotic-set", "actor_output_eta_scale=1", "--task-option",
+                       "time_limit_steps=50"])
+    chaotic = json.loads((tmp_path / "runs" / "chaotic-seed0" / "config.json").read_text())
+    noise = json.loads((tmp_path / "runs" / "noise-seed0" / "config.json").read_text())
+    assert chaotic["run"]["agent_options"] == {"actor_output_eta_scale": 1}
+    assert chaotic["agent_config"]["actor_output_eta_scale"] == 1.0
+    assert noise["run"]["agent_options"] == {}
+    assert "actor_output_eta_scale=1" in (tmp_path / "compare.md").read_text()
 
 
 def test_metrics_helpers():

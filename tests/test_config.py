@@ -31,6 +31,7 @@ def test_default_preset_is_the_feasibility_best():
     )  # fmt: skip
     assert (d.actor_eta, d.critic_eta, d.gamma, d.critic_lambda) == (0.03, 0.1, 0.97, 0.9)
     assert (d.actor_bias_eta_scale, PRESETS["paper"].actor_bias_eta_scale) == (0.0, 1.0)
+    assert (d.actor_output_eta_scale, PRESETS["paper"].actor_output_eta_scale) == (0.1, 1.0)
     assert (d.critic_bias_eta_scale, PRESETS["paper"].critic_bias_eta_scale) == (0.1, 1.0)
     assert d.reset_hidden_each_episode is False
 

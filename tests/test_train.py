@@ -130,10 +130,13 @@ def test_a_run_made_before_a_learner_default_changed_resumes_as_it_was_made(
     train(config(episodes=2), tmp_path / "today", progress=False)
     assert read_run_config(tmp_path / "today").agent_options == {}
     # A field added after the run was made (missing from its record) takes the value the
-    # learner names for such runs, and only where it names one.
-    del payload["agent_config"]["refractoriness"]
+    # learner names for such runs, and only where it names one: a run from before
+    # actor_output_eta_scale existed trained its read-out at the actor's rate.
+    assert learners.learner_spec("chaotic").earlier_values == {"actor_output_eta_scale": 1.0}
+    del payload["agent_config"]["refractoriness"], payload["agent_config"]["actor_output_eta_scale"]
     path.write_text(json.dumps(payload))
-    assert read_run_config(tmp_path / "old").agent_options == {"tau": 2.0}
+    assert read_run_config(tmp_path / "old").agent_options == {"tau": 2.0,
+                                                              "actor_output_eta_scale": 1.0}
     spec = learners.learner_spec("chaotic")
     monkeypatch.setitem(learners.LEARNERS, "chaotic",
                         dataclasses.replace(spec, earlier_values={"refractoriness": 0.5}))

@@ -75,6 +75,8 @@ class Job:
     """Where the run writes its own files."""
     task_options: dict = dataclasses.field(default_factory=dict, hash=False)
     """reach_avoid options (e.g. the --robot / --scene variant)."""
+    agent_options: dict = dataclasses.field(default_factory=dict, hash=False)
+    """Overrides of the actor-critic's preset fields (--chaotic-set, --noise-set)."""
 
 
 @dataclasses.dataclass
@@ -93,7 +95,8 @@ def run_config(job: Job):
     from chaos_mj.training import RunConfig
 
     return RunConfig(task="reach_avoid", agent=job.agent, preset=job.preset, seed=job.seed,
-                     task_options=dict(job.task_options), episodes=job.env_steps, max_env_steps=job.env_steps,
+                     task_options=dict(job.task_options), agent_options=dict(job.agent_options),
+                     episodes=job.env_steps, max_env_steps=job.env_steps,
                      checkpoint_every=job.env_steps).validate()
 
 
@@ -381,6 +384,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="parallel processes (default 2)")
     parser.add_argument("--chaotic-preset", default="default", help="preset of the chaotic learner")
     parser.add_argument("--noise-preset", default="default", help="preset of the noise baseline")
+    for agent in ("chaotic", "noise"):
+        parser.add_argument(f"--{agent}-set", dest=f"{agent}_set", action="append", default=[],
+                            metavar="FIELD=VALUE",
+                            help=f"a field of the {agent} learner's preset (repeatable)")
     parser.add_argument("--task-option", dest="task_options", action="append", default=[],
                         metavar="NAME=VALUE", help="a task option for every learner (repeatable)")
     _variant_flags.add(parser)
@@ -388,10 +395,15 @@ def main(argv: list[str] | None = None) -> int:
     from chaos_mj.training import RunConfig, make_env
     from chaos_mj.training.config import parse_assignments
 
+    presets = {"chaotic": args.chaotic_preset, "noise": args.noise_preset, "ppo": "-"}
     try:
         variant = {**parse_assignments(args.task_options, "--task-option"),
                    **_variant_flags.options(args)}
         make_env(RunConfig(task_options=variant))  # bad task options fail here, not in a worker
+        overrides = {"ppo": {}}
+        for agent in ("chaotic", "noise"):  # and bad learner fields too
+            overrides[agent] = parse_assignments(getattr(args, f"{agent}_set"), f"--{agent}-set")
+            RunConfig(agent=agent, preset=presets[agent], agent_options=overrides[agent]).validate()
     except UserError as exc:
         parser.error(str(exc))
 
@@ -401,10 +413,9 @@ def main(argv: list[str] | None = None) -> int:
         except ImportError:
             parser.error("PPO needs Stable-Baselines3: pip install torch (CPU build) then "
                          "pip install 'chaos-mj[baselines]'; or pass --agents chaotic,noise")
-    presets = {"chaotic": args.chaotic_preset, "noise": args.noise_preset, "ppo": "-"}
     # PPO (the slowest) first, in its own pool; then the actor-critics on the sweep's runner.
     jobs = [Job(agent, seed, args.env_steps, presets[agent], args.out / "runs" / f"{agent}-seed{seed}",
-                variant)
+                variant, overrides[agent])
             for agent in sorted(args.agents, key=lambda a: a != "ppo") for seed in args.seeds]
     args.out.mkdir(parents=True, exist_ok=True)
     print(f"{len(jobs)} runs of {args.env_steps:,} env steps on {args.workers} processes")
@@ -417,9 +428,10 @@ def main(argv: list[str] | None = None) -> int:
 
     runs = [summarize_run(log) for log in logs]
     command = "python scripts/compare.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    settings = {"chaotic": f"chaotic preset `{args.chaotic_preset}`",
-                "noise": f"noise preset `{args.noise_preset}`",
-                "ppo": "PPO with Stable-Baselines3's defaults"}
+    settings = {agent: f"{agent} preset `{presets[agent]}`" + "".join(
+        f", {name}={value}" for name, value in overrides[agent].items())
+        for agent in ("chaotic", "noise")}
+    settings["ppo"] = "PPO with Stable-Baselines3's defaults"
     setting = (", ".join(settings[agent] for agent in AGENTS if agent in args.agents).capitalize()
                + f". Wall time: {args.workers} runs at a time on {os.cpu_count()} cores.")
     text = report(runs, args.env_steps, command.strip(), setting)

@@ -53,7 +53,8 @@ class LearnerSpec:
 
 
 LEARNERS: dict[str, LearnerSpec] = {
-    "chaotic": LearnerSpec(ChaoticActorCritic, chaotic_config.AgentConfig, chaotic_config.PRESETS),
+    "chaotic": LearnerSpec(ChaoticActorCritic, chaotic_config.AgentConfig, chaotic_config.PRESETS,
+                           earlier_values=chaotic_config.EARLIER_VALUES),
     "noise": LearnerSpec(NoiseActorCritic, noise_config.NoiseConfig, noise_config.PRESETS),
 }
 

@@ -14,7 +14,7 @@ from typing import Any
 from chaos_mj.errors import UserError
 from chaos_mj.learners.config import ConfigFields, choose_preset
 
-__all__ = ["PRESETS", "AgentConfig", "ConfigFields", "field_docs", "preset"]
+__all__ = ["EARLIER_VALUES", "PRESETS", "AgentConfig", "ConfigFields", "field_docs", "preset"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,13 +70,17 @@ class AgentConfig(ConfigFields):
     """Actor learning rate: W += actor_eta * TD_t * C_t. Default 0.03 (tuned on the MuJoCo
     task, see README "Learning results"); paper form 0.003."""
 
-    actor_output_eta_scale: float = 1.0
+    actor_output_eta_scale: float = 0.1
     """Multiplies actor_eta for the output layer (W_out, and b_out on top of
     actor_bias_eta_scale): W_out += actor_eta * actor_output_eta_scale * TD_t * C_out_t. 1
-    trains both layers at one rate, as the paper; 0 freezes the read-out while W_in learns.
-    0 shows that the read-out's updates drive the late drift (docs/learning_history.md,
-    "The late drift is the actor's own learning"); 0.1 from the start is screened there on
-    two seeds ("A slower read-out from the start"). Default 1."""
+    trains both layers at one rate, as the paper (the paper preset); 0 freezes the read-out
+    while W_in learns. Default 0.1, a fixed rate (no schedule): at 1 the read-out's own
+    updates keep raising the outputs' jitter once the task is learned and the success drifts
+    down (docs/learning_history.md, "The late drift is the actor's own learning"). On ten seeds
+    x 5000 episodes (tuned on seeds 6 and 9, checked on the other eight) 0.1 took 10 seeds to a
+    success of 0.9, 9 to <= 200 last-500 mean steps and 10 to >= 0.95 frozen, against 10 / 7 /
+    7 at 1, but learns later (median 336k env steps to 0.9, against 106k); README "Learning
+    results"."""
 
     actor_bias_eta_scale: float = 0.0
     """Multiplies actor_eta for the actor's biases (trained as connections from a constant
@@ -153,15 +157,22 @@ def field_docs() -> dict[str, str]:
     return AgentConfig.field_docs()
 
 
+EARLIER_VALUES = {"actor_output_eta_scale": 1.0}
+"""Fields added after runs were first recorded, whose default has since changed -> the value
+a run made before the field existed trained with (its recorded config lacks the field);
+`RunDirectory.read_config` pins it, so such a run resumes and replays as it was made."""
+
+
 PRESETS: dict[str, AgentConfig] = {
     # Feasibility study's best (METHOD.md sec. 4): leaky units, inputs U[-2,2], a = 3,
     # critic TD(0.9); then tuned on the MuJoCo task: actor eta 0.03 with the actor's biases
-    # frozen at 0, critic eta 0.1 with its output bias at 0.1 of it, tau 2 -> 1.5 (issue 15).
-    # These are the dataclass defaults.
+    # frozen at 0, critic eta 0.1 with its output bias at 0.1 of it; in issue 15 tau 2 -> 1.5
+    # and the read-out at a tenth of the actor's rate. These are the dataclass defaults.
     "default": AgentConfig(),
     # The paper's form exactly as written: no leak, a = 1.5, one-step backprop critic.
     "paper": AgentConfig(
         actor_bias_eta_scale=1.0,
+        actor_output_eta_scale=1.0,
         critic_bias_eta_scale=1.0,
         tau=1.0,
         feedback_weight_scale=1.5,
