@@ -48,16 +48,17 @@ class ReachAvoidConfig:
     """What a visual cell reads. "closeness": the mean over its rays of 1 - d / sensor_range
     (0 on a miss), so a far goal is both small and dim. "coverage": the fraction of its rays
     that hit, so distance shows only as angular size."""
-    goal_drive_floor: float = 3.0
+    goal_drive_floor: float = 6.0
     """If > 0, a goal sensor whose cells sum to less than this is scaled up to sum to it
     (cells at 0 stay 0, the lit ones keep their proportions). A far goal lights 2 cells, partly,
     at about 0.3 each (sum 0.6 beyond 16 m, against 8 within 4 m), too little to steer a learned
-    policy, which wanders there (``scripts/goal_approach.py``); with the floor it drives
-    both networks as a goal about 6 m away does, and a nearer goal reads as before.
+    policy, which wanders there (``scripts/goal_approach.py``); with a floor of 6 it drives
+    both networks as a goal about 3.5 m away does (3: about 5.5 m), and a nearer goal reads
+    as before.
     Distance still shows, as the goal's angular size. Only the goal sensor: a far obstacle
-    should stay faint. Default 3 since issue 15 (ten seeds: docs/learning_history.md, "A
-    floor under the goal's drive"); 0: the plain cells, as the paper's sensor and every run
-    made before."""
+    should stay faint. Default 6 since issue 15 (ten seeds each: docs/learning_history.md, "A
+    floor under the goal's drive" for 3, "A floor of 6 with the slower read-out" for 6); 0:
+    the plain cells, as the paper's sensor and every run made before the floor."""
     spawn_clearance: float = 0.2
     """Extra free distance between robot, goal, obstacle and walls when placing them."""
     robot: str = "two_wheeled"
@@ -217,10 +218,11 @@ class ReachAvoidConfig:
 
 
 # Options whose default has changed since runs were first recorded, each at the value that
-# runs made before its change used. A run records the defaults of these options when it is
-# made (config.json "task_defaults"); a run that recorded none for an option was made before
-# its change and is rebuilt with this value, so it resumes and replays as it was made.
-EARLIER_DEFAULTS = {"goal_drive_floor": 0.0}  # the plain goal sensor, until issue 15
+# runs made before they recorded defaults used. A run records the defaults of these options
+# when it is made (config.json "task_defaults"), and is rebuilt with the value it recorded,
+# so a later change (goal_drive_floor 3 -> 6) leaves it as it was made; a run that recorded
+# none for an option was made before its first change and is rebuilt with this value.
+EARLIER_DEFAULTS = {"goal_drive_floor": 0.0}  # the plain goal sensor: before issue 15
 
 
 def changed_defaults() -> dict:

@@ -40,9 +40,10 @@ def test_registered_on_import_of_tasks():
 
 def test_spaces_are_one_flat_box_and_the_wheel_commands():
     env = make()
-    # a goal cell can read up to the goal-drive floor (3 by default), an obstacle cell to 1
-    high = np.r_[np.full(72, 3.0), np.ones(72)]
+    # a goal cell can read up to the goal-drive floor (6 by default), an obstacle cell to 1
+    high = np.r_[np.full(72, 6.0), np.ones(72)]
     assert env.observation_space == gymnasium.spaces.Box(0.0, high, (144,), np.float64)
+    assert make(goal_drive_floor=3.0).observation_space.high.max() == 3.0
     assert make(goal_drive_floor=0.0).observation_space == gymnasium.spaces.Box(
         0.0, 1.0, (144,), np.float64)
     assert env.action_space == gymnasium.spaces.Box(-0.5, 0.5, (2,), np.float64)

@@ -5,12 +5,14 @@ recorded before the package was restructured (tests/data, written by the previou
 `--set tau=2`; the other fields it used are still the defaults. The third case pins tau 1.5
 (recorded by `chaos-mj train --episodes 40 --seed 0` on mujoco 4.0.1, the pinned version:
 mujoco 4.1.0 trains other numbers from the first episode). All three were recorded before
-the goal sensor's drive floor (`goal_drive_floor`, default 3 since issue 15), so they are
+the goal sensor's drive floor (`goal_drive_floor`, added in issue 15), so they are
 replayed with `--task-option goal_drive_floor=0`; the fourth case was recorded with the
-floor, by `chaos-mj train --episodes 40 --seed 0`, mujoco 4.0.1. All four were recorded with
+floor at 3, by `chaos-mj train --episodes 40 --seed 0`, mujoco 4.0.1. All four were recorded with
 the read-out learning at the actor's rate (`actor_output_eta_scale`, default 0.1 since issue
-15), so they are replayed with `--set actor_output_eta_scale=1`. The fifth case pins today's
-default (`chaos-mj train --episodes 40 --seed 0`, mujoco 4.0.1)."""
+15), so they are replayed with `--set actor_output_eta_scale=1`. The fifth case was recorded
+with the read-out at 0.1 and the floor at 3 (its default then; 6 since), so it is replayed
+with `--task-option goal_drive_floor=3`, as is the fourth. The sixth case pins today's default
+(`chaos-mj train --episodes 40 --seed 0`, mujoco 4.0.1)."""
 
 from pathlib import Path
 
@@ -21,12 +23,14 @@ from chaos_mj.cli import main
 DATA = Path(__file__).parent / "data"
 PLAIN = ["--task-option", "goal_drive_floor=0"]  # the goal cells before the floor
 ONE_RATE = ["--set", "actor_output_eta_scale=1"]  # the read-out at the actor's rate
+FLOOR3 = ["--task-option", "goal_drive_floor=3"]  # the floor's first default
 CASES = [("chaotic", 0, 40, ["--set", "tau=2", *ONE_RATE, *PLAIN],
           "reference_chaotic_seed0_300ep.csv"),
          ("noise", 1, 25, PLAIN, "reference_noise_seed1_100ep.csv"),
          ("chaotic", 0, 20, [*ONE_RATE, *PLAIN], "reference_chaotic_tau1.5_seed0_40ep.csv"),
-         ("chaotic", 0, 20, ONE_RATE, "reference_chaotic_floor3_seed0_40ep.csv"),
-         ("chaotic", 0, 20, [], "reference_chaotic_readout0.1_seed0_40ep.csv")]
+         ("chaotic", 0, 20, [*ONE_RATE, *FLOOR3], "reference_chaotic_floor3_seed0_40ep.csv"),
+         ("chaotic", 0, 20, FLOOR3, "reference_chaotic_readout0.1_seed0_40ep.csv"),
+         ("chaotic", 0, 20, [], "reference_chaotic_floor6_seed0_40ep.csv")]
 
 
 @pytest.mark.parametrize("agent, seed, episodes, flags, reference", CASES)

@@ -104,6 +104,27 @@ def test_a_run_made_before_a_default_changed_resumes_as_it_was_made(tmp_path):
                 != (tmp_path / "explicit" / "metrics.csv").read_bytes())
 
 
+def test_a_run_that_recorded_an_earlier_default_resumes_with_it(tmp_path):
+    from chaos_mj import tasks
+    from chaos_mj.training import read_run_config
+
+    # goal_drive_floor went 0 -> 3 -> 6 (issue 15): a default run made at 3 recorded 3 in
+    # "task_defaults" and set no option; it goes on at 3, not at today's default.
+    assert tasks.changed_defaults("reach_avoid")["goal_drive_floor"][1] != 3.0
+    floor3 = {**SHORT, "goal_drive_floor": 3.0}
+    train(config(episodes=8, task_options=floor3), tmp_path / "explicit", progress=False)
+    train(config(episodes=4, task_options=floor3), tmp_path / "old", progress=False)
+    path = tmp_path / "old" / "config.json"
+    payload = json.loads(path.read_text())
+    payload["run"]["task_options"] = dict(SHORT)
+    payload["task_defaults"]["goal_drive_floor"] = 3.0
+    path.write_text(json.dumps(payload))
+    assert read_run_config(tmp_path / "old").task_options == floor3
+    train(None, tmp_path / "old", resume=True, progress=False, episodes=8)
+    assert ((tmp_path / "old" / "metrics.csv").read_bytes()
+            == (tmp_path / "explicit" / "metrics.csv").read_bytes())
+
+
 def test_a_run_made_before_a_learner_default_changed_resumes_as_it_was_made(
         tmp_path, monkeypatch):
     import dataclasses
