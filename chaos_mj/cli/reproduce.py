@@ -13,8 +13,8 @@ HELP = "train seeds, change the environment, measure Lyapunov exponents, write O
 def add_arguments(parser):
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4],
                         help="run seeds (0 1 2 3 4)")
-    parser.add_argument("--episodes", type=int, default=1000,
-                        help="learning episodes per seed (1000)")
+    parser.add_argument("--episodes", type=int, default=1500,
+                        help="learning episodes per seed (1500)")
     parser.add_argument("--change-episodes", type=int, default=500,
                         help="episodes after the environment change, and of the fresh agent "
                         "on the changed task (500)")

@@ -201,10 +201,10 @@ class ReproduceSettings:
 
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     """Run seeds, trained in parallel: 5, so that every claim gets a verdict over seeds."""
-    episodes: int = 1000
-    """Learning episodes per seed (1000 rather than 5000 keeps the default run near 30 min
-    on 2 cores: 35.8 min on the floored goal cells; 1500 and 800 after the change took
-    57 min, with a test run beside it; docs/reproduction.md, "Defaults and wall time")."""
+    episodes: int = 1500
+    """Learning episodes per seed (1500 rather than 5000 keeps the default run near 30 min
+    on 2 cores: 31.2 min on the default task; 1000 took 22.6 min with one seed fewer learned
+    at the change; docs/reproduction.md, "Defaults and wall time")."""
     change_episodes: int = 500
     """Episodes of the same agent after the environment change, and of the fresh agent on
     the changed task (500: see `episodes`)."""
