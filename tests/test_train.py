@@ -69,6 +69,28 @@ def test_resumed_run_matches_an_uninterrupted_one(tmp_path):
     assert whole == (tmp_path / "crashed" / "metrics.csv").read_bytes()
 
 
+def resumes_as_made(tmp_path, made_with: dict, as_older_run) -> tuple:
+    """Make a run with `made_with` (a config() field: task_options or agent_options) for 4
+    episodes, let `as_older_run(payload)` rewrite its config.json as a run of before reads
+    (nothing names the options it was made with), and check that it reads back with them and
+    resumes to 8 episodes byte-identical to the run made with them in one go. Returns the
+    config.json's path and its rewritten payload."""
+    from chaos_mj.training import read_run_config
+
+    (field, options), = made_with.items()
+    train(config(episodes=8, **made_with), tmp_path / "explicit", progress=False)
+    train(config(episodes=4, **made_with), tmp_path / "old", progress=False)
+    path = tmp_path / "old" / "config.json"
+    payload = json.loads(path.read_text())
+    as_older_run(payload)
+    path.write_text(json.dumps(payload))
+    assert getattr(read_run_config(tmp_path / "old"), field) == options
+    train(None, tmp_path / "old", resume=True, progress=False, episodes=8)
+    assert ((tmp_path / "old" / "metrics.csv").read_bytes()
+            == (tmp_path / "explicit" / "metrics.csv").read_bytes())
+    return path, payload
+
+
 def test_a_run_made_before_a_default_changed_resumes_as_it_was_made(tmp_path):
     from chaos_mj import tasks
     from chaos_mj.training import read_run_config
@@ -81,22 +103,15 @@ def test_a_run_made_before_a_default_changed_resumes_as_it_was_made(tmp_path):
     saved = json.loads((tmp_path / "today" / "config.json").read_text())
     assert saved["task_defaults"] == {name: now for name, (_, now) in changed.items()}
     assert read_run_config(tmp_path / "today").task_options == SHORT
+
     # A run from before: made with the defaults of its time, which its config.json does not
     # name (no "task_defaults", no such task options). It must go on with them, exactly
     # as a run that set them explicitly does.
-    explicit = config(episodes=8, task_options={**SHORT, **before})
-    train(explicit, tmp_path / "explicit", progress=False)
-    train(config(episodes=4, task_options={**SHORT, **before}), tmp_path / "old",
-          progress=False)
-    path = tmp_path / "old" / "config.json"
-    payload = json.loads(path.read_text())
-    del payload["task_defaults"]
-    payload["run"]["task_options"] = dict(SHORT)
-    path.write_text(json.dumps(payload))
-    assert read_run_config(tmp_path / "old").task_options == {**SHORT, **before}
-    train(None, tmp_path / "old", resume=True, progress=False, episodes=8)
-    assert ((tmp_path / "old" / "metrics.csv").read_bytes()
-            == (tmp_path / "explicit" / "metrics.csv").read_bytes())
+    def made_before_any_change(payload):
+        del payload["task_defaults"]
+        payload["run"]["task_options"] = dict(SHORT)
+
+    resumes_as_made(tmp_path, {"task_options": {**SHORT, **before}}, made_before_any_change)
     # today's defaults would have trained other episodes (what the mapping above guards)
     train(config(episodes=8), tmp_path / "now", progress=False)
     if any(was != now for was, now in changed.values()):
@@ -106,23 +121,17 @@ def test_a_run_made_before_a_default_changed_resumes_as_it_was_made(tmp_path):
 
 def test_a_run_that_recorded_an_earlier_default_resumes_with_it(tmp_path):
     from chaos_mj import tasks
-    from chaos_mj.training import read_run_config
 
     # goal_drive_floor went 0 -> 3 -> 6 (issue 15): a default run made at 3 recorded 3 in
     # "task_defaults" and set no option; it goes on at 3, not at today's default.
     assert tasks.changed_defaults("reach_avoid")["goal_drive_floor"][1] != 3.0
-    floor3 = {**SHORT, "goal_drive_floor": 3.0}
-    train(config(episodes=8, task_options=floor3), tmp_path / "explicit", progress=False)
-    train(config(episodes=4, task_options=floor3), tmp_path / "old", progress=False)
-    path = tmp_path / "old" / "config.json"
-    payload = json.loads(path.read_text())
-    payload["run"]["task_options"] = dict(SHORT)
-    payload["task_defaults"]["goal_drive_floor"] = 3.0
-    path.write_text(json.dumps(payload))
-    assert read_run_config(tmp_path / "old").task_options == floor3
-    train(None, tmp_path / "old", resume=True, progress=False, episodes=8)
-    assert ((tmp_path / "old" / "metrics.csv").read_bytes()
-            == (tmp_path / "explicit" / "metrics.csv").read_bytes())
+
+    def made_at_floor_3(payload):
+        payload["run"]["task_options"] = dict(SHORT)
+        payload["task_defaults"]["goal_drive_floor"] = 3.0
+
+    resumes_as_made(tmp_path, {"task_options": {**SHORT, "goal_drive_floor": 3.0}},
+                    made_at_floor_3)
 
 
 def test_a_run_made_before_a_learner_default_changed_resumes_as_it_was_made(
@@ -135,18 +144,12 @@ def test_a_run_made_before_a_learner_default_changed_resumes_as_it_was_made(
     # tau's default went 2 -> 1.5 (issue 15): a default run of before recorded tau 2 in its
     # resolved learner config, and nothing in its options.
     assert learners.learner_spec("chaotic").presets["default"].tau != 2.0
-    explicit = config(episodes=8, agent_options={"tau": 2.0})
-    train(explicit, tmp_path / "explicit", progress=False)
-    train(config(episodes=4, agent_options={"tau": 2.0}), tmp_path / "old", progress=False)
-    path = tmp_path / "old" / "config.json"
-    payload = json.loads(path.read_text())
-    assert payload["agent_config"]["tau"] == 2.0
-    payload["run"]["agent_options"] = {}
-    path.write_text(json.dumps(payload))
-    assert read_run_config(tmp_path / "old").agent_options == {"tau": 2.0}
-    train(None, tmp_path / "old", resume=True, progress=False, episodes=8)
-    assert ((tmp_path / "old" / "metrics.csv").read_bytes()
-            == (tmp_path / "explicit" / "metrics.csv").read_bytes())
+
+    def made_at_tau_2(payload):
+        assert payload["agent_config"]["tau"] == 2.0
+        payload["run"]["agent_options"] = {}
+
+    path, payload = resumes_as_made(tmp_path, {"agent_options": {"tau": 2.0}}, made_at_tau_2)
     # A run made today reads back as asked (nothing pinned).
     train(config(episodes=2), tmp_path / "today", progress=False)
     assert read_run_config(tmp_path / "today").agent_options == {}
