@@ -31,6 +31,9 @@ def test_the_bands_account_for_every_step_and_a_silent_robot_never_approaches(tm
         assert -0.21 <= row["approach"] <= row["speed"] + 1e-9  # no faster than it moves
         assert row["goal_cells"] > 0 and row["goal_sum"] > 0
     assert goal_approach(trained, episodes=2, seed=1) == moving  # the same layouts again
+    # task options go on top of the run's: a shorter time limit cuts every episode
+    shorter = goal_approach(trained, episodes=2, seed=1, task_options={"time_limit_steps": 50})
+    assert sum(row["steps"] for row in shorter) == 2 * 50
     # W_out = 0: zero wheel commands, so the robot neither moves nor has a heading
     silent = goal_approach(checkpoint(tmp_path, "silent", output_weight_scale=0.0),
                            episodes=2, seed=1)
@@ -45,8 +48,14 @@ def test_the_script_prints_the_bands_and_bad_input_is_one_error_line(tmp_path):
                             capture_output=True, text=True, cwd=ROOT, check=True)
     rows = [line for line in result.stdout.splitlines() if line.startswith("| ")]
     assert rows[0].startswith("| goal distance (m)") and len(rows) >= 2
+    flipped = subprocess.run([sys.executable, str(SCRIPT), str(run_dir), "--episodes", "1",
+                              "--task-option", "rotate_sensors=180"],
+                             capture_output=True, text=True, cwd=ROOT, check=True)
+    assert "task options {'rotate_sensors': 180}" in flipped.stdout
     for flags, message in (([str(tmp_path / "nothing")], "no run directory or checkpoint"),
-                           ([str(run_dir), "--episodes", "0"], "must be positive")):
+                           ([str(run_dir), "--episodes", "0"], "must be positive"),
+                           ([str(run_dir), "--task-option", "no_such=1"], "no_such"),
+                           ([str(run_dir), "--task-option", "junk"], "NAME=VALUE")):
         result = subprocess.run([sys.executable, str(SCRIPT), *flags],
                                 capture_output=True, text=True, cwd=ROOT)
         assert result.returncode == 2 and "Traceback" not in result.stderr

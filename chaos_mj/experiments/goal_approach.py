@@ -1,9 +1,11 @@
 """Does a learned policy head for the goal, near and far? Its approach by goal distance.
 
     python scripts/goal_approach.py RUN_DIR_OR_CHECKPOINT [--episodes 100] [--seed 999]
+                                    [--task-option NAME=VALUE ...]
 
 A copy of the checkpoint's learner (a run directory: its last checkpoint) acts with
-learn=False on `--episodes` random layouts of the run's task (generator seeded by --seed).
+learn=False on `--episodes` random layouts of the run's task (generator seeded by --seed),
+with the run's own task options and any `--task-option` on top (an environment change, say).
 Every step is put in a band of the robot's distance to the goal centre, apart for the
 episodes that reach the goal and those that time out, and each band gives:
 
@@ -29,6 +31,7 @@ import numpy as np
 from chaos_mj.errors import UserError
 from chaos_mj.training import checkpoints as checkpoint
 from chaos_mj.training import load_agent, make_env
+from chaos_mj.training.config import parse_assignments
 from chaos_mj.training.episode import run_episode
 
 BANDS = ((0.0, 4.0), (4.0, 8.0), (8.0, 12.0), (12.0, 16.0), (16.0, float("inf")))
@@ -36,13 +39,16 @@ MOVED = 0.01  # m: a step shorter than this has no heading to compare with the g
 
 
 def goal_approach(checkpoint_path: Path, episodes: int = 100, seed: int = 999,
-                  bands=BANDS) -> list[dict]:
+                  bands=BANDS, task_options: dict | None = None) -> list[dict]:
     """One row per (band, outcome) with steps in it: {"band": (lo, hi), "outcome":
     "reached" or "timed out", "steps", "approach", "speed", "heading", "goal_sum",
     "goal_cells"}; see the module docstring. The task must be an arena task (its goal from
-    ``arena()``); the goal sensor's columns are NaN unless it has ``goal_cells``."""
+    ``arena()``); the goal sensor's columns are NaN unless it has ``goal_cells``.
+    ``task_options`` go on top of the run's own (None: its task as trained)."""
     loaded = load_agent(checkpoint_path)
-    agent, env = loaded.agent, make_env(loaded.run_config)
+    config = loaded.run_config
+    agent = loaded.agent
+    env = make_env(config, {**config.task_options, **(task_options or {})})
     env.task.random.seed(seed)  # the same layouts for every checkpoint
     goal = np.asarray(env.task.arena(env.physics).goal_xy, dtype=float)
     goal_cells = getattr(env.task, "goal_cells", None)
@@ -94,6 +100,8 @@ def main(argv=None) -> int:
     parser.add_argument("--episodes", type=int, default=100,
                         help="random layouts to roll out (default 100)")
     parser.add_argument("--seed", type=int, default=999, help="seed of the layouts")
+    parser.add_argument("--task-option", action="append", default=[], metavar="NAME=VALUE",
+                        help="task option on top of the run's own (repeatable)")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be positive")
@@ -101,11 +109,13 @@ def main(argv=None) -> int:
         path = args.path
         if path.is_dir():
             path = checkpoint.latest(path / "checkpoints")
-        rows = goal_approach(path, args.episodes, args.seed)
+        options = parse_assignments(args.task_option, "--task-option")
+        rows = goal_approach(path, args.episodes, args.seed, task_options=options)
     except UserError as exc:
         print(f"goal_approach: error: {exc}", file=sys.stderr)
         return 2
-    print(f"{path}: {args.episodes} layouts (seed {args.seed}), learn=False\n")
+    changed = f", task options {options}" if options else ""
+    print(f"{path}: {args.episodes} layouts (seed {args.seed}){changed}, learn=False\n")
     print("| goal distance (m) | episodes that | steps | approach (m a step) | speed (m a step) | "
           "heading: cos(motion, goal) | goal cells: sum / lit |")
     print("|---|---|---|---|---|---|---|")
