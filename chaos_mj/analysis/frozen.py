@@ -43,7 +43,7 @@ def frozen_score(checkpoint: str | os.PathLike, layouts: int = 200,
     on top of the run's own (None: the run's task as trained)."""
     loaded = load_agent(checkpoint)
     config = loaded.run_config
-    env = make_env(config, {**config.task_options, **(task_options or {})})
+    env = make_env(config, task_options)
     env.task.random.seed(seed)
     reached = steps = 0
     for _ in range(layouts):

@@ -48,7 +48,7 @@ def goal_approach(checkpoint_path: Path, episodes: int = 100, seed: int = 999,
     loaded = load_agent(checkpoint_path)
     config = loaded.run_config
     agent = loaded.agent
-    env = make_env(config, {**config.task_options, **(task_options or {})})
+    env = make_env(config, task_options)
     env.task.random.seed(seed)  # the same layouts for every checkpoint
     goal = np.asarray(env.task.arena(env.physics).goal_xy, dtype=float)
     goal_cells = getattr(env.task, "goal_cells", None)

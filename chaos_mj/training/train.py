@@ -49,11 +49,12 @@ def seeds_for(seed: int) -> tuple[int, int]:
     return int(agent_seed), int(task_seed)
 
 
-def make_env(config: RunConfig, task_options: dict | None = None):
-    """The run's task (its options, or `task_options` instead), seeded from the run seed."""
+def make_env(config: RunConfig, changed: dict | None = None):
+    """The run's task (its options, with `changed` on top: an environment change, say),
+    seeded from the run seed."""
     from chaos_mj import tasks  # the learner's modules never import MuJoCo; only the runner does
 
-    options = config.task_options if task_options is None else task_options
+    options = {**config.task_options, **(changed or {})}
     try:
         return tasks.load(config.task, seed=seeds_for(config.seed)[1], **options)
     except tasks.TaskError as exc:
