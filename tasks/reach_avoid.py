@@ -188,6 +188,8 @@ class ReachAvoid(ChaosTask):
         right = min(max(right, -ACTION_LIMIT), ACTION_LIMIT)
         if self.config.swap_wheels:
             left, right = right, left
+        if self.config.reverse_left_wheel:
+            left = -left
         ctrl = physics.data.ctrl
         if self._two_actuators:
             ctrl[self._actuators[0]] = self._ctrl_mid[0] + self._ctrl_gain[0] * left

@@ -84,8 +84,15 @@ class ReachAvoidConfig:
     step. None: "disc" for the default robot and scene, else "contacts"."""
     swap_wheels: bool = False
     """Environment change: the left command drives the right wheels and the right command
-    the left ones. A trained policy's turns then go the wrong way (it cannot shrug this off,
-    unlike a bigger obstacle); ``chaos-mj reproduce``'s default change."""
+    the left ones, so a trained policy's turns go the wrong way (some learned policies shrug
+    it off: docs/reproduction.md, "The environment change")."""
+    reverse_left_wheel: bool = False
+    """Environment change: the left command is negated (the left motor wired the other way
+    round, after ``swap_wheels``), so a command to drive straight spins the robot and a
+    command to turn drives it. It scrambles every policy's motion, whichever way it drives,
+    while the sensors, and so what the networks see, stay as they were (docs/reproduction.md,
+    "The environment change": re-learned on more seeds than the flip, but the exponent does
+    not rise)."""
     mirror_sensors: bool = False
     """Environment change: both sensors are mirrored left-right (cell k reads what cell
     -k mod n_cells sees, within each ring), so the goal on the left looks like the goal on the
@@ -160,7 +167,7 @@ class ReachAvoidConfig:
             if getattr(self, name) not in (None, *allowed):
                 raise TaskError(f"reach_avoid option {name} must be one of "
                                 f"{', '.join(allowed)}, got {getattr(self, name)!r}")
-        for name in ("swap_wheels", "mirror_sensors"):
+        for name in ("swap_wheels", "reverse_left_wheel", "mirror_sensors"):
             if not isinstance(getattr(self, name), bool):
                 raise TaskError(f"reach_avoid option {name} must be true or false, "
                                 f"got {getattr(self, name)!r}")

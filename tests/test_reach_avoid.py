@@ -283,6 +283,22 @@ def test_swap_wheels_turns_a_left_command_to_the_right():
         assert (env.physics.robot_heading() < -1.0) == (not turns_left), swapped
 
 
+def test_reverse_left_wheel_spins_a_straight_command_and_drives_a_turn():
+    # An environment change that leaves the sensors alone: the left motor wired the other way.
+    for reversed_, command, moves, turns in (
+            (False, [0.5, 0.5], True, False), (False, [-0.5, 0.5], False, True),
+            (True, [0.5, 0.5], False, True), (True, [-0.5, 0.5], True, False)):
+        env = make_env(reverse_left_wheel=reversed_)
+        start(env, (0.0, 0.0), 0.0)
+        drive(env, command, 5)
+        moved = float(np.linalg.norm(env.task.robot_pose(env.physics)[:2]))
+        turned = abs(env.physics.robot_heading())
+        assert (moved > 0.5) == moves, (reversed_, command, moved)
+        assert (turned > 1.0) == turns, (reversed_, command, turned)
+    with pytest.raises(tasks.TaskError, match="reverse_left_wheel must be true or false"):
+        make_env(reverse_left_wheel=1)
+
+
 def test_mirror_sensors_sees_the_goal_at_the_mirrored_bearing():
     plain, mirrored = make_env(), make_env(mirror_sensors=True)
     for heading_deg, expected_cell in [(0, 18), (30, 12), (180, 54)]:
