@@ -89,10 +89,9 @@ class ReachAvoidConfig:
     reverse_left_wheel: bool = False
     """Environment change: the left command is negated (the left motor wired the other way
     round, after ``swap_wheels``), so a command to drive straight spins the robot and a
-    command to turn drives it. It scrambles every policy's motion, whichever way it drives,
-    while the sensors, and so what the networks see, stay as they were (docs/reproduction.md,
-    "The environment change": re-learned on more seeds than the flip, but the exponent does
-    not rise)."""
+    command to turn drives it. Every command moves the robot differently, while the sensors,
+    and so what the networks see, stay as they were (docs/reproduction.md, "The environment
+    change": re-learned on more seeds than the flip, but the exponent does not rise)."""
     mirror_sensors: bool = False
     """Environment change: both sensors are mirrored left-right (cell k reads what cell
     -k mod n_cells sees, within each ring), so the goal on the left looks like the goal on the
