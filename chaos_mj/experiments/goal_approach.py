@@ -46,9 +46,7 @@ def goal_approach(checkpoint_path: Path, episodes: int = 100, seed: int = 999,
     ``arena()``); the goal sensor's columns are NaN unless it has ``goal_cells``.
     ``task_options`` go on top of the run's own (None: its task as trained)."""
     loaded = load_agent(checkpoint_path)
-    config = loaded.run_config
-    agent = loaded.agent
-    env = make_env(config, task_options)
+    agent, env = loaded.agent, make_env(loaded.run_config, task_options)
     env.task.random.seed(seed)  # the same layouts for every checkpoint
     goal = np.asarray(env.task.arena(env.physics).goal_xy, dtype=float)
     goal_cells = getattr(env.task, "goal_cells", None)
