@@ -175,3 +175,29 @@ def test_a_directory_holding_other_files_is_refused(tmp_path, capsys):
     code, err = cli(capsys, "reproduce", *TINY, "--out", str(tmp_path))
     assert code == 2 and "holds other files" in err
     assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_an_interrupted_reproduction_of_other_settings_is_kept_and_refused(tmp_path, capsys):
+    """A rerun never deletes the runs of an interrupted OUT.partial: with other settings it
+    is refused (one line naming them), with the same ones it continues (90 and 90.0 alike)."""
+    staging = tmp_path / "o.partial"
+    (staging / "runs" / "seed0").mkdir(parents=True)
+    kept = staging / "runs" / "seed0" / "metrics.csv"
+    kept.write_text("episode\n")
+    settings = reproduce.ReproduceSettings(seeds=(0, 1), out=tmp_path / "o").identity()
+    (staging / "settings.json").write_text(json.dumps(settings))
+    code, err = cli(capsys, "reproduce", *TINY, "--out", str(tmp_path / "o"))
+    assert code == 2 and "other settings (seeds, episodes, change_episodes, task_options, frozen_layouts)" in err
+    assert "\n" not in err and kept.read_text() == "episode\n"
+    (staging / "settings.json").write_text("{not json")
+    code, err = cli(capsys, "reproduce", *TINY, "--out", str(tmp_path / "o"))
+    assert code == 2 and "unreadable" in err and kept.read_text() == "episode\n"
+    wanted = reproduce.ReproduceSettings(seeds=(0,), change={"rotate_sensors": 90},
+                                         out=tmp_path / "o").identity()
+    assert wanted["change"] == {"rotate_sensors": 90}
+    (staging / "settings.json").write_text(json.dumps({**wanted, "change": {
+        "rotate_sensors": 90.0}}))
+    reproduce._prepare_staging(staging, reproduce.ReproduceSettings(
+        seeds=(0,), change={"rotate_sensors": 90}, out=tmp_path / "o"))
+    assert "continuing the interrupted reproduction" in capsys.readouterr().out
+    assert kept.read_text() == "episode\n"

@@ -367,17 +367,26 @@ def reproduce(args: ReproduceSettings) -> Path:
 
 
 def _prepare_staging(staging: Path, args: ReproduceSettings) -> None:
-    """Keep an interrupted reproduction of the same settings (its runs are continued), else
-    start an empty OUT.partial holding settings.json."""
+    """Keep an interrupted reproduction of the same settings (its runs are continued); refuse
+    one of other settings that holds runs (they are never deleted by a rerun); else start an
+    empty OUT.partial holding settings.json."""
     settings = staging / "settings.json"
     wanted = json.dumps(args.identity(), indent=2) + "\n"
     try:
-        if settings.read_text() == wanted:
-            print(f"continuing the interrupted reproduction in {staging}: finished runs "
-                  "are skipped, interrupted ones resumed", flush=True)
-            return
-    except (OSError, UnicodeDecodeError):
-        pass
+        kept = json.loads(settings.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        kept = None
+    if kept == json.loads(wanted):  # 90 and 90.0 are the same setting
+        print(f"continuing the interrupted reproduction in {staging}: finished runs "
+              "are skipped, interrupted ones resumed", flush=True)
+        return
+    if (staging / "runs").is_dir() and any((staging / "runs").iterdir()):
+        wanted_keys = json.loads(wanted)
+        differ = (", ".join(k for k in wanted_keys if kept.get(k) != wanted_keys[k])
+                  if isinstance(kept, dict) else "its settings.json is missing or unreadable")
+        raise UserError(f"{staging} holds the runs of an interrupted reproduction with other "
+                        f"settings ({differ}); rerun with its settings to continue it, or "
+                        "delete it to start over")
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)
     settings.write_text(wanted)
