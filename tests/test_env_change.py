@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from chaos_mj.errors import UserError
+from chaos_mj.experiments import env_change
 from chaos_mj.experiments.env_change import screen_change
 from chaos_mj.training import RunConfig, read_metrics, read_run_config, train
 
@@ -47,7 +48,12 @@ def test_a_full_turn_changes_nothing_and_the_relearning_runs_in_the_changed_task
     assert block["output_change"] > 0  # the chaotic actor moves on its own
 
 
-def test_bad_input_stops_before_any_rollout_and_keeps_earlier_results(run_dir, tmp_path):
+def test_bad_input_stops_before_any_rollout_and_keeps_earlier_results(run_dir, tmp_path,
+                                                                     monkeypatch):
+    def no_rollout(*args, **kwargs):
+        raise AssertionError("a rollout ran before the input was checked")
+
+    monkeypatch.setattr(env_change, "frozen_score", no_rollout)
     kept = tmp_path / "kept"
     kept.mkdir()
     (kept / "note.txt").write_text("earlier")
@@ -60,7 +66,9 @@ def test_bad_input_stops_before_any_rollout_and_keeps_earlier_results(run_dir, t
                             ({"change": {"mirror_sensors": True}, "episodes": 2,
                               "out": tmp_path / "new", "overrides": {"no_such": 1}}, "no_such"),
                             ({"change": {"rotate_sensors": 7}, "episodes": 2,
-                              "out": tmp_path / "new"}, "rotate_sensors")):
+                              "out": tmp_path / "new"}, "rotate_sensors"),
+                            ({"change": {"rotate_sensors": 7}}, "rotate_sensors"),
+                            ({"change": {"no_such_option": 1}}, "no_such_option")):
         with pytest.raises(UserError, match=message):
             screen_change(run_dir, **kwargs)
     assert (kept / "note.txt").read_text() == "earlier" and not (tmp_path / "new").exists()

@@ -23,7 +23,7 @@ import numpy as np
 
 from chaos_mj.analysis.frozen import FrozenScore, frozen_score
 from chaos_mj.errors import UserError
-from chaos_mj.training import read_metrics, read_run_config
+from chaos_mj.training import make_env, read_metrics, read_run_config
 from chaos_mj.training.config import parse_assignments
 from chaos_mj.training.train import start_from
 
@@ -60,20 +60,20 @@ def screen_change(run_dir, change: dict, layouts: int = 100, episodes: int = 0,
         raise UserError("re-learning (episodes > 0) needs an output directory")
     if overrides and not episodes:
         raise UserError("learner fields apply to the re-learning only: give episodes > 0")
-    config = None
-    if episodes:  # checked before the frozen scores, so bad input costs nothing
-        if Path(out).exists():
-            raise UserError(f"{out} exists; give a new directory (earlier results are kept)")
-        source = read_run_config(run_dir)
-        config = dataclasses.replace(source, episodes=episodes,
-                                     task_options={**source.task_options, **change},
-                                     agent_options={**source.agent_options, **overrides}
-                                     ).validate()
+    if episodes and Path(out).exists():
+        raise UserError(f"{out} exists; give a new directory (earlier results are kept)")
+    # the changed run's config is checked before the frozen scores, so bad input costs nothing
+    source = read_run_config(run_dir)
+    config = dataclasses.replace(source, episodes=max(episodes, 1),
+                                 task_options={**source.task_options, **change},
+                                 agent_options={**source.agent_options, **overrides}
+                                 ).validate()
+    make_env(config)  # the changed task's options, checked by building it
     learned = frozen_score(run_dir, layouts)
     changed = frozen_score(run_dir, layouts, change)
     if on_frozen is not None:
         on_frozen(learned, changed)
-    if config is None:
+    if not episodes:
         return ChangeScreen(learned, changed, [])
     start_from(run_dir, out, config)
     rows = read_metrics(out)
