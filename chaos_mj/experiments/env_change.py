@@ -77,11 +77,12 @@ def screen_change(run_dir, change: dict, layouts: int = 100, episodes: int = 0,
         return ChangeScreen(learned, changed, [])
     start_from(run_dir, out, config)
     rows = read_metrics(out)
-    blocks = [{"first": i + 1, "last": i + len(rows[i:i + BLOCK]),
-               "success": float(np.mean([r["reached"] for r in rows[i:i + BLOCK]])),
-               "output_change": float(np.mean([r["mean_output_change"]
-                                               for r in rows[i:i + BLOCK]]))}
-              for i in range(0, len(rows), BLOCK)]
+    blocks = []
+    for i in range(0, len(rows), BLOCK):
+        block = rows[i:i + BLOCK]
+        blocks.append({"first": i + 1, "last": i + len(block),
+                       "success": float(np.mean([r["reached"] for r in block])),
+                       "output_change": float(np.mean([r["mean_output_change"] for r in block]))})
     return ChangeScreen(learned, changed, blocks)
 
 

@@ -376,13 +376,13 @@ def _prepare_staging(staging: Path, args: ReproduceSettings) -> None:
         kept = json.loads(settings.read_text())
     except (OSError, UnicodeDecodeError, ValueError):
         kept = None
-    if kept == json.loads(wanted):  # 90 and 90.0 are the same setting
+    values = json.loads(wanted)  # compared as JSON values: 90 and 90.0 are the same setting
+    if kept == values:
         print(f"continuing the interrupted reproduction in {staging}: finished runs "
               "are skipped, interrupted ones resumed", flush=True)
         return
     if (staging / "runs").is_dir() and any((staging / "runs").iterdir()):
-        wanted_keys = json.loads(wanted)
-        differ = (", ".join(k for k in wanted_keys if kept.get(k) != wanted_keys[k])
+        differ = (", ".join(k for k in values if kept.get(k) != values[k])
                   if isinstance(kept, dict) else "its settings.json is missing or unreadable")
         raise UserError(f"{staging} holds the runs of an interrupted reproduction with other "
                         f"settings ({differ}); rerun with its settings to continue it, or "
