@@ -289,6 +289,8 @@ class ReachAvoid(ChaosTask):
             total = float(goal.sum())
             if 0 < total < floor:  # a far goal drives the networks as a mid-field one does
                 goal = goal * (floor / total)
+        if self.config.swap_sensors:  # the cables swapped: each input reads the other sensor
+            return collections.OrderedDict(goal=cells[1], obstacle=goal)
         return collections.OrderedDict(goal=goal, obstacle=cells[1])
 
     def get_reward(self, physics: Physics) -> float:

@@ -101,6 +101,11 @@ class ReachAvoidConfig:
     robot (a multiple of 360 / n_cells), so cell k reads what cell k + rotate / cell width
     sees (after ``mirror_sensors``). 180 mounts them back to front: a trained policy that
     turns the goal ahead then drives away from it."""
+    swap_sensors: bool = False
+    """Environment change: the two sensors' cables swapped, so the goal's input reads the
+    obstacle sensor and the obstacle's input the goal sensor (after ``goal_drive_floor``,
+    which stays on the goal sensor: a fresh agent's task is the original with its inputs
+    relabelled). A trained policy drives at the obstacle, where each touch is penalised."""
     tip_angle: float = 45.0
     """Tilt (degrees between the robot's z axis and the vertical: roll and pitch together)
     beyond which a variant's robot has tipped over: the episode ends (discount 0) and its
@@ -166,7 +171,7 @@ class ReachAvoidConfig:
             if getattr(self, name) not in (None, *allowed):
                 raise TaskError(f"reach_avoid option {name} must be one of "
                                 f"{', '.join(allowed)}, got {getattr(self, name)!r}")
-        for name in ("swap_wheels", "reverse_left_wheel", "mirror_sensors"):
+        for name in ("swap_wheels", "reverse_left_wheel", "mirror_sensors", "swap_sensors"):
             if not isinstance(getattr(self, name), bool):
                 raise TaskError(f"reach_avoid option {name} must be true or false, "
                                 f"got {getattr(self, name)!r}")

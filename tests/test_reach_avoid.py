@@ -314,6 +314,20 @@ def test_mirror_sensors_sees_the_goal_at_the_mirrored_bearing():
         make_env(mirror_sensors="yes")
 
 
+def test_swapped_sensors_feed_each_input_the_other_sensor():
+    # Far from the goal, so the goal sensor is scaled up by the floor: the obstacle input
+    # must read the floored goal sensor and the goal input the plain obstacle sensor.
+    plain, swapped = make_env(), make_env(swap_sensors=True)
+    for heading_deg in (0, 120):
+        a = start(plain, (0.0, -8.0), math.radians(heading_deg), obstacle_xy=(4.0, -6.0))
+        b = start(swapped, (0.0, -8.0), math.radians(heading_deg), obstacle_xy=(4.0, -6.0))
+        assert a.observation["goal"].sum() == pytest.approx(6.0)  # the floor acted
+        np.testing.assert_array_equal(b.observation["goal"], a.observation["obstacle"])
+        np.testing.assert_array_equal(b.observation["obstacle"], a.observation["goal"])
+    with pytest.raises(tasks.TaskError, match="swap_sensors must be true or false"):
+        make_env(swap_sensors=1)
+
+
 def test_sensors_flipped_front_to_back_see_the_goal_ahead_behind():
     # The reproduction's default change: mirrored, then turned 180 degrees, an object at
     # bearing phi is seen at 180 - phi (left stays left).
