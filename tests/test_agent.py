@@ -565,6 +565,39 @@ def test_critic_learns_the_value_of_a_constant_reward_chain(lam):
     np.testing.assert_allclose(learned, true, atol=0.05)
 
 
+CRITIC_KEYS = ("critic_W_in", "critic_b_in", "critic_w_out", "critic_b_out")
+
+
+def critic_step(reward, **overrides):
+    """The change of each critic weight, and the TD error, of one learning step."""
+    agent = ChaoticActorCritic(preset("default", actor_eta=0.0, **overrides), N_IN, N_OUT,
+                               seed=4)
+    observations = observation_stream(6)
+    agent.begin_episode(observations[0])
+    for s in observations[1:5]:
+        agent.observe(0.0, s, 1.0, False, learn=False)
+    before = agent.state_dict()
+    agent.observe(reward, observations[5], 1.0, False)
+    after = agent.state_dict()
+    return {key: after[key] - before[key] for key in CRITIC_KEYS}, agent.last_td
+
+
+@pytest.mark.parametrize("reward", [-1.0, 1.0])
+def test_the_critic_lowers_its_values_k_times_as_fast(reward):
+    """critic_negative_td_scale k scales the critic's step (output bias included) when the TD
+    error is negative and leaves it as it was when it is positive; k = 0 freezes the critic
+    on a worse step."""
+    plain, td = critic_step(reward)
+    slow, td_slow = critic_step(reward, critic_negative_td_scale=0.25)
+    frozen = critic_step(reward, critic_negative_td_scale=0.0)[0]
+    assert td == td_slow and np.sign(td) == np.sign(reward)
+    for key in CRITIC_KEYS:
+        assert np.abs(plain[key]).max() > 0.0, key
+        want = 0.25 * plain[key] if td < 0 else plain[key]
+        np.testing.assert_allclose(slow[key], want, rtol=1e-9, atol=1e-15, err_msg=key)
+        assert (not frozen[key].any()) if td < 0 else np.array_equal(frozen[key], plain[key])
+
+
 # ----------------------------------------------------------------------------- initial weights
 
 def test_output_weight_correlation_correlates_the_rows_and_leaves_the_rest_of_the_draw():

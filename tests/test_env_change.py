@@ -61,6 +61,8 @@ def test_bad_input_stops_before_any_rollout_and_keeps_earlier_results(run_dir, t
                             ({"change": {"mirror_sensors": True}, "episodes": 2}, "output"),
                             ({"change": {"mirror_sensors": True}, "overrides": {"tau": 2.0}},
                              "re-learning only"),
+                            ({"change": {"mirror_sensors": True}, "out": tmp_path / "new"},
+                             "holds the re-learning"),
                             ({"change": {"mirror_sensors": True}, "episodes": 2, "out": kept},
                              "exists"),
                             ({"change": {"mirror_sensors": True}, "episodes": 2,

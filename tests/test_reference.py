@@ -26,6 +26,8 @@ CASES = [
                             "sensitivity_floor_eta": 0.01}),
     ("chaotic", "default", {"sensitivity_floor": 0.8, "sensitivity_floor_eta": 0.02}),
     ("chaotic", "default", {"sensitivity_eta": 0.3, "sensitivity_better_scale": 0.0}),
+    ("chaotic", "default", {"critic_negative_td_scale": 0.1}),
+    ("chaotic", "paper", {"critic_negative_td_scale": 0.0}),
     ("noise", "default", {}), ("noise", "bptt", {}),
     ("noise", "bptt", {"train_feedback": True, "reset_hidden_each_episode": True,
                        "noise_sigma": 0.6}),

@@ -60,6 +60,8 @@ def screen_change(run_dir, change: dict, layouts: int = 100, episodes: int = 0,
         raise UserError("re-learning (episodes > 0) needs an output directory")
     if overrides and not episodes:
         raise UserError("learner fields apply to the re-learning only: give episodes > 0")
+    if out is not None and not episodes:
+        raise UserError("an output directory holds the re-learning only: give episodes > 0")
     if episodes and Path(out).exists():
         raise UserError(f"{out} exists; give a new directory (earlier results are kept)")
     # the changed run's config is checked before the frozen scores, so bad input costs nothing

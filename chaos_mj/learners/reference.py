@@ -156,9 +156,11 @@ class ReferenceLearner:
         if learn:
             self._learn_actor(td)
             kappa = 1.0 if self.CRITIC_BIAS_SCALE is None else getattr(cfg, self.CRITIC_BIAS_SCALE)
+            critic_td = self._critic_td(td)
             for key in CRITIC_WEIGHTS:
                 rate = cfg.critic_eta * (kappa if key == "critic_b_out" else 1.0)
-                self.p[key] = self.p[key] + rate * td * self.p[key.replace("critic_", "elig_")]
+                self.p[key] = (self.p[key]
+                               + rate * critic_td * self.p[key.replace("critic_", "elig_")])
         self.last_td = td
         if last:
             self.last_value, self.in_episode = value_next, False
@@ -166,6 +168,10 @@ class ReferenceLearner:
         self.last_output_change = self._act(s_next)
         self.value = self.last_value = self._evaluate(s_next)
         return self.action()
+
+    def _critic_td(self, td) -> float:
+        """The TD error the critic steps on (the learner's own: TD_t itself)."""
+        return td
 
     def _evaluate(self, s):
         """V(s) and e <- gamma lambda e + dV(s)/dw."""

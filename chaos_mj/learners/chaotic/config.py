@@ -140,6 +140,15 @@ class AgentConfig(ConfigFields):
     Default 0.1 brings that step back to a one-step critic's; on five seeds it took 3 of 5,
     against 2 of 5 at 1, to <= 250 mean steps (README "Learning results")."""
 
+    critic_negative_td_scale: float = 1.0
+    """Multiplies the critic's step (every weight, its output bias too) on a step whose TD
+    error is negative: w += critic_eta * k * TD_t * e_t when TD_t < 0, so the critic raises its
+    values at the full rate and lowers them k times as fast. Default 1: the plain TD critic
+    (the paper's). Below 1 the critic forgets slowly: after a change of the environment that
+    stops the rewards, its values, and the TD errors that tell the actor which way the goal
+    lies, fade k times more slowly (docs/learning_history.md, "A critic that forgets
+    slowly")."""
+
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
     0 is plain one-step back-propagation toward r + gamma V(s'). Default 0.9; paper form 0."""
@@ -175,7 +184,8 @@ class AgentConfig(ConfigFields):
             non_negative=("feedback_weight_scale", "input_weight_scale", "output_weight_scale",
                           "critic_input_weight_scale", "critic_output_weight_scale",
                           "actor_eta", "actor_output_eta_scale", "actor_bias_eta_scale",
-                          "critic_eta", "critic_bias_eta_scale", "refractoriness",
+                          "critic_eta", "critic_bias_eta_scale", "critic_negative_td_scale",
+                          "refractoriness",
                           "sensitivity_eta", "sensitivity_floor", "sensitivity_floor_eta"),
             unit_interval=("gamma", "critic_lambda"),
         )

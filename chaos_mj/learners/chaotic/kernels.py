@@ -49,7 +49,7 @@ ChaoticParams = namedtuple("ChaoticParams", [
     "leak", "decay", "critic_value_offset", "actor_eta", "actor_bias_eta_scale",
     "critic_eta", "critic_bias_eta_scale", "gamma", "refractoriness", "refractory_decay",
     "actor_output_eta_scale", "sensitivity_eta", "sensitivity_floor", "sensitivity_floor_eta",
-    "sensitivity_better_scale",
+    "sensitivity_better_scale", "critic_negative_td_scale",
 ])  # fmt: skip
 """Constants of a run: leak = 1/tau, decay = gamma * critic_lambda, the rest config fields."""
 
@@ -193,7 +193,8 @@ def observe_step(actor, critic, params, value, reward, s_next, discount, last, l
         2) if learn:  the sensitivity step (`sensitivity_learn`, if on), then
                       W += actor_eta TD_t C_t  (actor; biases at actor_eta * bias scale, the
                       output layer times actor_output_eta_scale),
-                      w += critic_eta TD_t e_t  (critic; output bias at critic_eta * its scale)
+                      w += critic_eta k TD_t e_t  (critic; output bias at critic_eta * its
+                      scale; k = critic_negative_td_scale if TD_t < 0, else 1)
         3) if not last:  act on s_{t+1} (new hidden state, outputs, traces) and compute
            V(s_{t+1}) and its gradient with the updated critic, for the next TD.
 
@@ -211,8 +212,9 @@ def observe_step(actor, critic, params, value, reward, s_next, discount, last, l
         actor_learn(actor, params.actor_eta * td,
                     params.actor_eta * params.actor_bias_eta_scale * td,
                     params.actor_output_eta_scale)
-        shared.critic_learn(critic, params.critic_eta * td,
-                            params.critic_eta * params.critic_bias_eta_scale * td)
+        critic_td = td * params.critic_negative_td_scale if td < 0.0 else td
+        shared.critic_learn(critic, params.critic_eta * critic_td,
+                            params.critic_eta * params.critic_bias_eta_scale * critic_td)
     if last:
         return td, value_next, value_next, 0.0
     new_value, output_change = act_and_evaluate(actor, critic, params, s_next)

@@ -68,7 +68,8 @@ class ChaoticActorCritic(RecurrentActorCritic):
             actor_output_eta_scale=config.actor_output_eta_scale,
             sensitivity_eta=config.sensitivity_eta, sensitivity_floor=config.sensitivity_floor,
             sensitivity_floor_eta=config.sensitivity_floor_eta,
-            sensitivity_better_scale=config.sensitivity_better_scale)
+            sensitivity_better_scale=config.sensitivity_better_scale,
+            critic_negative_td_scale=config.critic_negative_td_scale)
         # With refractoriness the dynamics' state is (u, R); without it R stays 0 and is not
         # part of the state. Either way the Lyapunov measures perturb u alone, as the paper.
         self._refractory = config.refractoriness != 0.0

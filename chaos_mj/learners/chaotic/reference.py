@@ -44,6 +44,13 @@ sensitivity-controlled RL (Shibata 2025); the floor (sensitivity adjustment lear
 any neuron's sensitivity that has fallen below sigma_min. s_t and x_{t-1} are kept as s_last
 and x_before.
 
+The critic (`chaos_mj.learners.reference`) steps on k_c TD_t instead of TD_t when TD_t < 0
+(k_c = 1, the plain critic, by default): it lowers its values k_c times as fast as it raises
+them::
+
+    w += eta_c k_c TD_t e_t  (TD_t < 0),    w += eta_c TD_t e_t  (TD_t >= 0)   for every
+                                                                  critic weight (bc_out: x kappa_c)
+
 The reported output change is mean_k |do_t,k|.
 
 Symbols (beyond those of `chaos_mj.learners.reference`)
@@ -65,6 +72,7 @@ Symbols (beyond those of `chaos_mj.learners.reference`)
     sigma_min   config sensitivity_floor                       the sensitivity's floor
     eta_f       config sensitivity_floor_eta                   rate of the floor's step
     kappa_s     config sensitivity_better_scale                factor on eta_s when TD_t > 0
+    k_c         config critic_negative_td_scale                factor on the critic's step when TD_t < 0
     sigma_j     (not stored)                                   sensitivity of hidden neuron j
     s_last      s_last                          (n_in,)        s_t, kept for TD_t's sensitivity step
     x_before    x_before                        (n_h,)         x_{t-1}, likewise
@@ -125,6 +133,10 @@ class ChaoticReference(ReferenceLearner):
             p[weight] = p[weight] + cfg.actor_eta * td * layer * p[trace]
             p[bias] = (p[bias]
                        + cfg.actor_eta * cfg.actor_bias_eta_scale * td * layer * p[bias_trace])
+
+    def _critic_td(self, td) -> float:
+        """k TD_t on a negative TD error (k = critic_negative_td_scale), else TD_t."""
+        return td * self.config.critic_negative_td_scale if td < 0.0 else td
 
     def _sensitivity_on(self) -> bool:
         return self.config.sensitivity_eta != 0.0 or self.config.sensitivity_floor_eta != 0.0
