@@ -144,10 +144,10 @@ class AgentConfig(ConfigFields):
     """Multiplies the critic's step (every weight, its output bias too) on a step whose TD
     error is negative: w += critic_eta * k * TD_t * e_t when TD_t < 0, so the critic raises its
     values at the full rate and lowers them k times as fast. Default 1: the plain TD critic
-    (the paper's). Below 1 the critic forgets slowly: after a change of the environment that
-    stops the rewards, its values, and the TD errors that tell the actor which way the goal
-    lies, fade k times more slowly (docs/learning_history.md, "A critic that forgets
-    slowly")."""
+    (the paper's). Below 1 the critic forgets slowly, meant to keep its values through a
+    change of the environment that stops the rewards; screened at 0.1 it does not free a
+    trapped policy, and from the start the actor's outputs stop moving and nothing is learned
+    (docs/learning_history.md, "A critic that forgets slowly")."""
 
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
