@@ -322,6 +322,7 @@ def test_swapped_sensors_feed_each_input_the_other_sensor():
         a = start(plain, (0.0, -8.0), math.radians(heading_deg), obstacle_xy=(4.0, -6.0))
         b = start(swapped, (0.0, -8.0), math.radians(heading_deg), obstacle_xy=(4.0, -6.0))
         assert a.observation["goal"].sum() == pytest.approx(6.0)  # the floor acted
+        assert a.observation["obstacle"].any()
         np.testing.assert_array_equal(b.observation["goal"], a.observation["obstacle"])
         np.testing.assert_array_equal(b.observation["obstacle"], a.observation["goal"])
     with pytest.raises(tasks.TaskError, match="swap_sensors must be true or false"):
