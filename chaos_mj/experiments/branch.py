@@ -42,9 +42,11 @@ def branch(source: Path, episode: int, out: Path, episodes: int,
     return out
 
 
-def blocks(run_dir: Path, block: int, first: int = 0, count: int | None = None) -> list[tuple]:
+def blocks(run_dir: Path, block: int, first: int = 0, count: int | None = None,
+           partial: bool = False) -> list[tuple]:
     """(success, mean steps, mean |output change|) of each `block` episodes of a run's
-    metrics, from its episode `first` + 1 on, `count` episodes (all by default)."""
+    metrics, from its episode `first` + 1 on, `count` episodes (all by default); a last,
+    shorter block is included (its own means) only if `partial`."""
     from chaos_mj.training import RunDirectory, read_metrics
 
     success = RunDirectory(run_dir).success_column()  # the task's own success fact
@@ -53,11 +55,11 @@ def blocks(run_dir: Path, block: int, first: int = 0, count: int | None = None) 
     rows = read_metrics(run_dir)[first:]
     rows = rows[:count] if count is not None else rows
     out = []
-    for start in range(0, len(rows) - block + 1, block):
+    for start in range(0, len(rows) if partial else len(rows) - block + 1, block):
         part = rows[start:start + block]
-        out.append((sum(r[success] for r in part) / block,
-                    sum(r["steps"] for r in part) / block,
-                    sum(r["mean_output_change"] for r in part) / block))
+        out.append((sum(r[success] for r in part) / len(part),
+                    sum(r["steps"] for r in part) / len(part),
+                    sum(r["mean_output_change"] for r in part) / len(part)))
     return out
 
 

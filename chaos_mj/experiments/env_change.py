@@ -19,11 +19,10 @@ import dataclasses
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from chaos_mj.analysis.frozen import FrozenScore, frozen_score
 from chaos_mj.errors import UserError
-from chaos_mj.training import make_env, read_metrics, read_run_config
+from chaos_mj.experiments.branch import blocks
+from chaos_mj.training import make_env, read_run_config
 from chaos_mj.training.config import parse_assignments
 from chaos_mj.training.train import start_from
 
@@ -78,14 +77,11 @@ def screen_change(run_dir, change: dict, layouts: int = 100, episodes: int = 0,
     if not episodes:
         return ChangeScreen(learned, changed, [])
     start_from(run_dir, out, config)
-    rows = read_metrics(out)
-    blocks = []
-    for i in range(0, len(rows), BLOCK):
-        block = rows[i:i + BLOCK]
-        blocks.append({"first": i + 1, "last": i + len(block),
-                       "success": float(np.mean([r["reached"] for r in block])),
-                       "output_change": float(np.mean([r["mean_output_change"] for r in block]))})
-    return ChangeScreen(learned, changed, blocks)
+    summary = [{"first": i * BLOCK + 1, "last": min((i + 1) * BLOCK, episodes),
+                "success": success, "output_change": output_change}
+               for i, (success, _, output_change)
+               in enumerate(blocks(out, BLOCK, partial=True))]
+    return ChangeScreen(learned, changed, summary)
 
 
 def main(argv=None) -> int:
