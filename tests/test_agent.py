@@ -598,6 +598,76 @@ def test_the_critic_lowers_its_values_k_times_as_fast(reward):
         assert (not frozen[key].any()) if td < 0 else np.array_equal(frozen[key], plain[key])
 
 
+TARGET_KEYS = tuple(key.replace("critic_", "target_") for key in CRITIC_KEYS)
+ACTOR_KEYS = ("W_in", "b_in", "W_out", "b_out")
+
+
+def one_learning_step(rate, critic_w_out_factor=1.0):
+    """An agent of seed 4 after one learning step (reward 1), its target critic set to the
+    drawn critic and then the critic's output weights multiplied by `critic_w_out_factor`;
+    with the state dict before that step."""
+    agent = ChaoticActorCritic(preset("default", critic_target_rate=rate, actor_bias_eta_scale=1.0),
+                               N_IN, N_OUT, seed=4)
+    agent.target_w_out[:] = agent.critic_w_out
+    agent.critic_w_out[:] *= critic_w_out_factor
+    observations = observation_stream(2)
+    agent.begin_episode(observations[0])
+    before = agent.state_dict()
+    agent.observe(1.0, observations[1], 1.0, False)
+    return agent, before
+
+
+def test_the_actor_learns_on_the_target_critics_td_and_the_target_follows_by_rho():
+    """With critic_target_rate rho < 1 the actor steps on the target critic's TD: a learner
+    whose critic was changed while its target kept the drawn weights makes the plain
+    learner's actor step (whose critic is those weights), and a different one at rho = 1.
+    The critic steps on its own TD; then theta_T += rho (theta - theta_T)."""
+    plain, _ = one_learning_step(1.0)
+    lagged, before = one_learning_step(0.25, critic_w_out_factor=-2.0)
+    changed, _ = one_learning_step(1.0, critic_w_out_factor=-2.0)
+    after = lagged.state_dict()
+    for key in ACTOR_KEYS:
+        assert np.abs(after[key] - before[key]).max() > 0.0, key
+        assert np.array_equal(after[key], plain.state_dict()[key]), key
+        assert not np.array_equal(after[key], changed.state_dict()[key]), key
+    assert lagged.last_td == changed.last_td != plain.last_td  # the critic's own TD
+    for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
+        np.testing.assert_allclose(after[target],
+                                   before[target] + 0.25 * (after[key] - before[target]),
+                                   rtol=1e-12, atol=1e-15, err_msg=target)
+
+
+def test_the_target_is_the_critic_at_rate_1_and_holds_at_rate_0():
+    observations, rewards = observation_stream(60), np.linspace(-1.0, 1.0, 60)
+    plain = ChaoticActorCritic(preset("default"), N_IN, N_OUT, seed=6)
+    held = ChaoticActorCritic(preset("default", critic_target_rate=0.0), N_IN, N_OUT, seed=6)
+    start = held.state_dict()
+    assert not start["target_w_out"].any() and not start["target_b_out"].any()  # V_T = 0
+    assert np.array_equal(start["target_W_in"], start["critic_W_in"])
+    run_steps(plain, observations, rewards, episode_length=25)
+    run_steps(held, observations, rewards, episode_length=25)
+    state, held_state = plain.state_dict(), held.state_dict()
+    for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
+        assert not np.array_equal(state[key], start[key]), key  # the critic learned
+        assert np.array_equal(state[target], state[key]), target
+        assert np.array_equal(held_state[target], start[target]), target
+    assert plain.target_value == plain.value
+    assert held.target_value == 0.0  # V_T = 0 held: the actor learned on the rewards alone
+
+
+def test_a_state_dict_without_a_target_critic_loads_with_the_critic_as_its_target():
+    """Checkpoints made before the target critic existed: the actor learned on the critic."""
+    agent = ChaoticActorCritic(preset("default"), N_IN, N_OUT, seed=2)
+    run_steps(agent, observation_stream(30), np.full(30, 0.5))
+    old = {key: value for key, value in agent.state_dict().items()
+           if not key.startswith("target_")}
+    loaded = ChaoticActorCritic(preset("default", critic_target_rate=0.1), N_IN, N_OUT, seed=9)
+    loaded.load_state_dict(old)
+    for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
+        assert np.array_equal(getattr(loaded, target), old[key]), target
+    assert loaded.target_value == float(old["value"])
+
+
 # ----------------------------------------------------------------------------- initial weights
 
 def test_output_weight_correlation_correlates_the_rows_and_leaves_the_rest_of_the_draw():

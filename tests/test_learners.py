@@ -32,10 +32,12 @@ LEGACY_KEYS = {
                             "noise_rng_state"},
 }
 
-ADDED_KEYS = {"chaotic": {"R", "s_last", "x_before"}, "noise": set()}
-"""Keys added since: an old checkpoint without them loads with them at 0 (their value in
-every run of that time: R stays 0 without refractoriness, s_last and x_before without
-sensitivity learning)."""
+ADDED_KEYS = {"chaotic": {"R", "s_last", "x_before", "target_W_in", "target_b_in",
+                         "target_w_out", "target_b_out", "target_value"}, "noise": set()}
+"""Keys added since: an old checkpoint without them loads with them as they were in every
+run of that time: R at 0 (no refractoriness), s_last and x_before at 0 (no sensitivity
+learning), the target critic as the critic and target_value as value (the actor learned on
+the critic itself)."""
 
 
 def make(name, seed=0, **kwargs):

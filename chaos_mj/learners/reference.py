@@ -154,13 +154,14 @@ class ReferenceLearner:
         value_next, _ = critic_value(self.p, cfg.critic_value_offset, s_next)
         td = reward + cfg.gamma * discount * value_next - self.value
         if learn:
-            self._learn_actor(td)
+            self._learn_actor(self._actor_td(reward, s_next, discount, td))
             kappa = 1.0 if self.CRITIC_BIAS_SCALE is None else getattr(cfg, self.CRITIC_BIAS_SCALE)
             critic_td = self._critic_td(td)
             for key in CRITIC_WEIGHTS:
                 rate = cfg.critic_eta * (kappa if key == "critic_b_out" else 1.0)
                 self.p[key] = (self.p[key]
                                + rate * critic_td * self.p[key.replace("critic_", "elig_")])
+            self._critic_stepped()
         self.last_td = td
         if last:
             self.last_value, self.in_episode = value_next, False
@@ -172,6 +173,13 @@ class ReferenceLearner:
     def _critic_td(self, td) -> float:
         """The TD error the critic steps on (the learner's own: TD_t itself)."""
         return td
+
+    def _actor_td(self, reward, s_next, discount, td) -> float:
+        """The TD error the actor learns on, before the critic's step (TD_t itself)."""
+        return td
+
+    def _critic_stepped(self) -> None:
+        """After the critic's step (nothing here)."""
 
     def _evaluate(self, s):
         """V(s) and e <- gamma lambda e + dV(s)/dw."""

@@ -149,6 +149,16 @@ class AgentConfig(ConfigFields):
     trapped policy, and from the start the actor's outputs stop moving and nothing is learned
     (docs/learning_history.md, "A critic that forgets slowly")."""
 
+    critic_target_rate: float = 1.0
+    """rho in [0, 1]: the actor learns on the TD error of a target critic, a copy of the critic
+    whose weights follow it by theta_T += rho (theta - theta_T) after each critic step (the
+    target networks of DQN and TD3, here for the actor's reinforcement):
+    TD^T_t = r_{t+1} + gamma d_{t+1} V_T(s_{t+1}) - V_T(s_t). The critic itself learns on its
+    own TD as before. Below 1 the actor keeps what the critic knew for about 1/rho learning
+    steps after the critic has unlearnt it, e.g. when an environment change stops the
+    rewards; 0 holds the target where it is. Default 1: the target is the critic, and the
+    actor learns on the critic's own TD (the paper's)."""
+
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
     0 is plain one-step back-propagation toward r + gamma V(s'). Default 0.9; paper form 0."""
@@ -187,7 +197,7 @@ class AgentConfig(ConfigFields):
                           "critic_eta", "critic_bias_eta_scale", "critic_negative_td_scale",
                           "refractoriness",
                           "sensitivity_eta", "sensitivity_floor", "sensitivity_floor_eta"),
-            unit_interval=("gamma", "critic_lambda"),
+            unit_interval=("gamma", "critic_lambda", "critic_target_rate"),
         )
         return self
 

@@ -14,10 +14,13 @@ config fields. Notation of one step t:
             x_t = f(u_t),  o_t = f(W_out x_t + b_out)
     traces  C[j,i] <- (1 - |dy_j|) C[j,i] + dy_j in_i     (dy = y_t - y_{t-1}; bias: in_i = 1)
     TD_t = r_{t+1} + gamma * discount * V(s_{t+1}) - V(s_t)
-    actor   w_j += (-eta_s k TD_t + eta_f [sigma_j < sigma_min]) d ln sigma_j / dw_j
-                                                    (k = kappa_s if TD_t > 0, else 1)
+    TD^T_t = r_{t+1} + gamma * discount * V_T(s_{t+1}) - V_T(s_t)   (the target critic's;
+             = TD_t at critic_target_rate rho = 1)
+    actor   w_j += (-eta_s k TD^T_t + eta_f [sigma_j < sigma_min]) d ln sigma_j / dw_j
+                                                    (k = kappa_s if TD^T_t > 0, else 1)
                                                     (sensitivity learning; off at eta_s = eta_f = 0)
-            W += actor_eta TD_t C_t                 critic  w += critic_eta TD_t e_t
+            W += actor_eta TD^T_t C_t               critic  w += critic_eta TD_t e_t
+    target  theta_T += rho (theta - theta_T)        (theta_T = theta, a copy, at rho = 1)
 """
 
 from __future__ import annotations
@@ -42,6 +45,8 @@ ChaoticActor = namedtuple("ChaoticActor", [
     "u", "x", "o",                             # internal state, hidden outputs, outputs
     "R",                                       # refractory record of the hidden outputs
     "s_last", "x_before",                      # s_t, x_{t-1} of the latest step (kept if on)
+    "target_W_in", "target_b_in",              # the target critic the actor learns from
+    "target_w_out", "target_b_out",            # (= the critic at critic_target_rate 1)
 ])  # fmt: skip
 """The chaotic actor's arrays, named as in the state dict."""
 
@@ -49,7 +54,7 @@ ChaoticParams = namedtuple("ChaoticParams", [
     "leak", "decay", "critic_value_offset", "actor_eta", "actor_bias_eta_scale",
     "critic_eta", "critic_bias_eta_scale", "gamma", "refractoriness", "refractory_decay",
     "actor_output_eta_scale", "sensitivity_eta", "sensitivity_floor", "sensitivity_floor_eta",
-    "sensitivity_better_scale", "critic_negative_td_scale",
+    "sensitivity_better_scale", "critic_negative_td_scale", "critic_target_rate",
 ])  # fmt: skip
 """Constants of a run: leak = 1/tau, decay = gamma * critic_lambda, the rest config fields."""
 
@@ -174,51 +179,112 @@ def actor_learn(actor, rate, bias_rate, output_scale):
 
 
 @njit(cache=True, inline="always")
-def act_and_evaluate(actor, critic, params, s):
-    """Act on s (actor step + traces), then V(s) and e <- decay * e + dV(s)/dw.
-
-    Returns (V(s), mean |do|). Used at an episode start and inside `observe_step`.
-    """
-    output_change = actor_act(actor, params, s)
-    value = shared.critic_evaluate(critic, params.decay, params.critic_value_offset, s)
-    return value, output_change
+def target_critic(actor, critic):
+    """The target critic as a `shared_kernels.Critic` (its weights; the eligibilities are the
+    critic's, which nothing reads through it)."""
+    return shared.Critic(actor.target_W_in, actor.target_b_in, actor.target_w_out,
+                         actor.target_b_out, critic.elig_W_in, critic.elig_b_in,
+                         critic.elig_w_out, critic.elig_b_out)
 
 
 @njit(cache=True, inline="always")
-def observe_step(actor, critic, params, value, reward, s_next, discount, last, learn):
+def target_value_of(actor, critic, params, s, value):
+    """V_T(s); `value` (the critic's V(s)) itself at rho = 1, where the target is the critic."""
+    if params.critic_target_rate == 1.0:
+        return value
+    h = np.empty(critic.critic_b_in.shape[0])
+    return shared.critic_value(target_critic(actor, critic), params.critic_value_offset, s, h)
+
+
+@njit(cache=True)
+def follow_matrix(T, W, rho):
+    """T += rho (W - T), elementwise, column by column (both column-major)."""
+    for i in range(T.shape[1]):
+        for j in range(T.shape[0]):
+            T[j, i] += rho * (W[j, i] - T[j, i])
+
+
+@njit(cache=True)
+def follow_vector(t, w, rho):
+    """t += rho (w - t), elementwise."""
+    for i in range(t.shape[0]):
+        t[i] += rho * (w[i] - t[i])
+
+
+@njit(cache=True, inline="always")
+def target_follow(actor, critic, rho):
+    """theta_T += rho (theta - theta_T) for the four critic weights; at rho = 1 an exact copy
+    (theta_T + (theta - theta_T) need not round to theta)."""
+    if rho == 1.0:
+        actor.target_W_in[:, :] = critic.critic_W_in
+        actor.target_b_in[:] = critic.critic_b_in
+        actor.target_w_out[:] = critic.critic_w_out
+        actor.target_b_out[:] = critic.critic_b_out
+        return
+    follow_matrix(actor.target_W_in, critic.critic_W_in, rho)
+    follow_vector(actor.target_b_in, critic.critic_b_in, rho)
+    follow_vector(actor.target_w_out, critic.critic_w_out, rho)
+    follow_vector(actor.target_b_out, critic.critic_b_out, rho)
+
+
+@njit(cache=True, inline="always")
+def act_and_evaluate(actor, critic, params, s):
+    """Act on s (actor step + traces), then V(s) and e <- decay * e + dV(s)/dw, and V_T(s).
+
+    Returns (V(s), V_T(s), mean |do|). Used at an episode start and inside `observe_step`.
+    """
+    output_change = actor_act(actor, params, s)
+    value = shared.critic_evaluate(critic, params.decay, params.critic_value_offset, s)
+    return value, target_value_of(actor, critic, params, s, value), output_change
+
+
+@njit(cache=True, inline="always")
+def observe_step(actor, critic, params, value, target_value, reward, s_next, discount, last,
+                 learn):
     """One learner step after the environment answered: TD, learn, then act on s_{t+1}.
 
         1) TD_t = r_{t+1} + gamma * discount * V(s_{t+1}) - V(s_t)   (current critic weights;
            `value` is the cached V(s_t))
-        2) if learn:  the sensitivity step (`sensitivity_learn`, if on), then
-                      W += actor_eta TD_t C_t  (actor; biases at actor_eta * bias scale, the
-                      output layer times actor_output_eta_scale),
+        2) if learn:  TD^T_t = r_{t+1} + gamma * discount * V_T(s_{t+1}) - V_T(s_t) (the
+                      target critic; `target_value` is the cached V_T(s_t); TD^T_t = TD_t at
+                      critic_target_rate 1), the sensitivity step on TD^T_t
+                      (`sensitivity_learn`, if on), then
+                      W += actor_eta TD^T_t C_t  (actor; biases at actor_eta * bias scale,
+                      the output layer times actor_output_eta_scale),
                       w += critic_eta k TD_t e_t  (critic; output bias at critic_eta * its
-                      scale; k = critic_negative_td_scale if TD_t < 0, else 1)
+                      scale; k = critic_negative_td_scale if TD_t < 0, else 1),
+                      theta_T += rho (theta - theta_T)  (`target_follow`)
         3) if not last:  act on s_{t+1} (new hidden state, outputs, traces) and compute
-           V(s_{t+1}) and its gradient with the updated critic, for the next TD.
+           V(s_{t+1}) and its gradient with the updated critic, for the next TD, and V_T(s_{t+1}).
 
-    Returns (TD_t, V(s_{t+1}) before the update, V(s_{t+1}) after it, mean |do|); on the
-    last step nothing acts: the last two are V(s_{t+1}) before the update and 0.
+    Returns (TD_t, V(s_{t+1}) before the update, V(s_{t+1}) after it, V_T(s_{t+1}) after it,
+    mean |do|); on the last step nothing acts: the last three are V(s_{t+1}) before the
+    update, `target_value` and 0.
     """
     td, value_next = shared.td_error(critic, params.critic_value_offset, params.gamma, value,
                                      reward, s_next, discount)
     if learn:
+        actor_td = td
+        if params.critic_target_rate != 1.0:
+            actor_td = (reward + params.gamma * discount
+                        * target_value_of(actor, critic, params, s_next, value_next)
+                        - target_value)
         if sensitivity_on(params):
-            better = params.sensitivity_better_scale if td > 0.0 else 1.0
-            sensitivity_learn(actor, -params.sensitivity_eta * better * td,
+            better = params.sensitivity_better_scale if actor_td > 0.0 else 1.0
+            sensitivity_learn(actor, -params.sensitivity_eta * better * actor_td,
                               params.sensitivity_floor,
                               params.sensitivity_floor_eta, params.leak)
-        actor_learn(actor, params.actor_eta * td,
-                    params.actor_eta * params.actor_bias_eta_scale * td,
+        actor_learn(actor, params.actor_eta * actor_td,
+                    params.actor_eta * params.actor_bias_eta_scale * actor_td,
                     params.actor_output_eta_scale)
         critic_td = td * params.critic_negative_td_scale if td < 0.0 else td
         shared.critic_learn(critic, params.critic_eta * critic_td,
                             params.critic_eta * params.critic_bias_eta_scale * critic_td)
+        target_follow(actor, critic, params.critic_target_rate)
     if last:
-        return td, value_next, value_next, 0.0
-    new_value, output_change = act_and_evaluate(actor, critic, params, s_next)
-    return td, value_next, new_value, output_change
+        return td, value_next, value_next, target_value, 0.0
+    new_value, new_target_value, output_change = act_and_evaluate(actor, critic, params, s_next)
+    return td, value_next, new_value, new_target_value, output_change
 
 
 # ----------------------------------------------------------------------------- entry points
@@ -235,10 +301,11 @@ def act_and_evaluate_flat(actor, critic, params, s):
 
 
 @njit(cache=True)
-def observe_step_flat(actor, critic, params, value, reward, s_next, discount, last, learn):
+def observe_step_flat(actor, critic, params, value, target_value, reward, s_next, discount,
+                      last, learn):
     """`observe_step` on tuple(ChaoticActor), tuple(Critic), tuple(ChaoticParams)."""
     return observe_step(ChaoticActor(*actor), shared.Critic(*critic), ChaoticParams(*params),
-                        value, reward, s_next, discount, last, learn)
+                        value, target_value, reward, s_next, discount, last, learn)
 
 
 @njit(cache=True)

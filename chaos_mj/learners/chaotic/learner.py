@@ -33,6 +33,10 @@ from chaos_mj.learners.chaotic.config import AgentConfig
 from chaos_mj.learners.chaotic.kernels import ChaoticActor, ChaoticParams
 from chaos_mj.learners.recurrent import RecurrentActorCritic
 
+TARGET_OF = {"target_W_in": "critic_W_in", "target_b_in": "critic_b_in",
+             "target_w_out": "critic_w_out", "target_b_out": "critic_b_out"}
+"""The target critic's arrays -> the critic's arrays they follow."""
+
 
 class ChaoticActorCritic(RecurrentActorCritic):
     """Actor: n_inputs -> n_hidden recurrent chaotic units -> n_outputs; critic: layered net.
@@ -48,8 +52,10 @@ class ChaoticActorCritic(RecurrentActorCritic):
 
     ACTOR = ChaoticActor
     # Scalars kept as 0-d arrays in the state dict. `value` is the cached V(s_t) of the last
-    # observation acted on, needed by the next TD; `in_episode` is 1.0 between begin and last.
-    SCALARS = ("value", "last_td", "last_value", "last_output_change", "in_episode")
+    # observation acted on, needed by the next TD; `in_episode` is 1.0 between begin and last;
+    # `target_value` is the target critic's V_T of that observation, for the actor's TD.
+    SCALARS = ("value", "last_td", "last_value", "last_output_change", "in_episode",
+               "target_value")
     EPISODE_BUFFERS = ("C_in", "c_b_in", "C_out", "c_b_out",
                        "elig_W_in", "elig_b_in", "elig_w_out", "elig_b_out")
     HIDDEN_BUFFERS = ("u", "x", "o", "R")
@@ -69,7 +75,9 @@ class ChaoticActorCritic(RecurrentActorCritic):
             sensitivity_eta=config.sensitivity_eta, sensitivity_floor=config.sensitivity_floor,
             sensitivity_floor_eta=config.sensitivity_floor_eta,
             sensitivity_better_scale=config.sensitivity_better_scale,
-            critic_negative_td_scale=config.critic_negative_td_scale)
+            critic_negative_td_scale=config.critic_negative_td_scale,
+            critic_target_rate=config.critic_target_rate)
+        self.target_value = 0.0
         # With refractoriness the dynamics' state is (u, R); without it R stays 0 and is not
         # part of the state. Either way the Lyapunov measures perturb u alone, as the paper.
         self._refractory = config.refractoriness != 0.0
@@ -78,12 +86,20 @@ class ChaoticActorCritic(RecurrentActorCritic):
 
     def _extra_shapes(self) -> dict[str, tuple[int, ...]]:
         n_in, n_h, n_out = self.n_inputs, self.config.n_hidden, self.n_outputs
+        n_c = self.config.n_critic_hidden
         return {"C_in": (n_h, n_in), "c_b_in": (n_h,), "C_out": (n_out, n_h), "c_b_out": (n_out,),
-                "R": (n_h,), "s_last": (n_in,), "x_before": (n_h,)}
+                "R": (n_h,), "s_last": (n_in,), "x_before": (n_h,),
+                "target_W_in": (n_c, n_in), "target_b_in": (n_c,), "target_w_out": (n_c,),
+                "target_b_out": (1,)}
 
     def _shape_initial_weights(self, arrays, rng) -> None:
-        """W_out[k] = sqrt(rho) z_0 + sqrt(1 - rho) W_out[k] (rho = output_weight_correlation,
-        z_0 ~ U[-w, w] drawn after every other weight; nothing is drawn at rho = 0)."""
+        """The target critic starts with the critic's hidden layer and a zero read-out, V_T = 0
+        (nothing drawn): the actor first learns on the rewards alone, TD^T = r, where the drawn
+        critic's values would be noise to it. W_out[k] = sqrt(rho) z_0 + sqrt(1 - rho) W_out[k]
+        (rho = output_weight_correlation, z_0 ~ U[-w, w] drawn after every other weight;
+        nothing is drawn at rho = 0)."""
+        arrays["target_W_in"][...] = arrays["critic_W_in"]  # the read-out, target_w_out and
+        arrays["target_b_in"][...] = arrays["critic_b_in"]  # target_b_out, stays 0
         rho, scale = self.config.output_weight_correlation, self.config.output_weight_scale
         if rho == 0.0:
             return
@@ -96,26 +112,30 @@ class ChaoticActorCritic(RecurrentActorCritic):
         if `reset_hidden_each_episode`), act on obs0, cache V(obs0). Returns the action."""
         s = self._as_observation(obs)
         self._reset_for_episode()
-        value, change = kernels.act_and_evaluate_flat(*self._flat(), s)
+        value, target_value, change = kernels.act_and_evaluate_flat(*self._flat(), s)
         self._episode_begun(value, change)
+        self.target_value = target_value
         return self._emit(self.o)
 
     def observe(self, reward: float, obs, discount: float, last: bool, learn: bool = True):
         """The environment's answer to the last action: TD, learn, act on obs (unless last).
 
         1) TD = reward + gamma * discount * V(obs) - V(previous obs), current critic weights;
-        2) if learn: actor W += eta * TD * C (current traces), critic w += eta_c * TD * e;
+        2) if learn: actor W += eta * TD^T * C (current traces; TD^T the target critic's
+           TD, TD itself at critic_target_rate 1), critic w += eta_c * TD * e, and the target
+           follows the critic;
         3) if not last: act on obs, cache V(obs) (updated critic) and return the action;
            if last: end the episode and return None.
         discount: 0 at a true terminal (goal), 1 otherwise (a time-limit cut still bootstraps).
         """
         self._check_in_episode()
         s = self._as_observation(obs)
-        td, value_next, new_value, change = kernels.observe_step_flat(
-            *self._flat(), self.value, float(reward), s, float(discount), bool(last),
-            bool(learn))
+        td, value_next, new_value, new_target_value, change = kernels.observe_step_flat(
+            *self._flat(), self.value, self.target_value, float(reward), s, float(discount),
+            bool(last), bool(learn))
         if not self._observed(td, last, value_next, new_value, change):
             return None
+        self.target_value = new_target_value
         return self._emit(self.o)
 
     def _emit(self, o: np.ndarray) -> np.ndarray:
@@ -186,8 +206,14 @@ class ChaoticActorCritic(RecurrentActorCritic):
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
         """Restore from `state_dict()`; keys, shapes and finiteness are checked first, so a bad
         dict raises UserError and leaves the agent unchanged."""
-        # Saved before refractoriness or sensitivity learning existed, when these stayed 0.
+        # Saved before refractoriness or sensitivity learning existed, when these stayed 0;
+        # before the target critic existed, when the actor learned on the critic itself.
         added = {"R": self.config.n_hidden, "x_before": self.config.n_hidden,
                  "s_last": self.n_inputs}
         d = {**{key: np.zeros(n) for key, n in added.items() if key not in d}, **d}
-        self._assign_state(self._checked_state(d))
+        for key, followed in {**TARGET_OF, "target_value": "value"}.items():
+            if key not in d and followed in d:
+                d[key] = d[followed]
+        arrays = self._checked_state(d)
+        self._assign_state(arrays)
+        self.target_value = float(arrays["target_value"])

@@ -51,6 +51,15 @@ them::
     w += eta_c k_c TD_t e_t  (TD_t < 0),    w += eta_c TD_t e_t  (TD_t >= 0)   for every
                                                                   critic weight (bc_out: x kappa_c)
 
+The actor learns on the TD error of a target critic V_T, a copy of the critic (its four
+weights theta_T) that follows it slowly (rho = critic_target_rate; at rho = 1 the target is the
+critic, TD^T_t = TD_t, and theta_T is kept as an exact copy). Everywhere above where the actor
+learns (its traces' step and the sensitivity step) TD_t is TD^T_t::
+
+    TD^T_t = r_{t+1} + gamma d_{t+1} V_T(s_{t+1}) - V_T(s_t)     (theta_T before its step; V_T
+                                                                 of s_t cached when acting)
+    theta_T += rho (theta - theta_T)                             (after the critic's step)
+
 The reported output change is mean_k |do_t,k|.
 
 Symbols (beyond those of `chaos_mj.learners.reference`)
@@ -73,6 +82,10 @@ Symbols (beyond those of `chaos_mj.learners.reference`)
     eta_f       config sensitivity_floor_eta                   rate of the floor's step
     kappa_s     config sensitivity_better_scale                factor on eta_s when TD_t > 0
     k_c         config critic_negative_td_scale                factor on the critic's step when TD_t < 0
+    rho         config critic_target_rate                      rate at which the target follows
+    theta_T     target_W_in, target_b_in,       as the critic  the target critic's weights
+                target_w_out, target_b_out
+    V_T(s_t)    target_value                                   cached V_T of the latest s_t
     sigma_j     (not stored)                                   sensitivity of hidden neuron j
     s_last      s_last                          (n_in,)        s_t, kept for TD_t's sensitivity step
     x_before    x_before                        (n_h,)         x_{t-1}, likewise
@@ -85,7 +98,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from chaos_mj.learners.reference import ReferenceLearner, f_prime, forward
+from chaos_mj.learners.reference import (CRITIC_WEIGHTS, ReferenceLearner, critic_value,
+                                         f_prime, forward)
 
 TRACES = (("W_in", "C_in", "c_b_in", "b_in"), ("W_out", "C_out", "c_b_out", "b_out"))
 """(weight, its trace, bias trace, bias) of each trained layer."""
@@ -104,6 +118,7 @@ class ChaoticReference(ReferenceLearner):
     EPISODE_BUFFERS = ("C_in", "c_b_in", "C_out", "c_b_out")
     HIDDEN_BUFFERS = ("u", "x", "o", "R")
     CRITIC_BIAS_SCALE = "critic_bias_eta_scale"
+    SCALARS = ReferenceLearner.SCALARS + ("target_value",)
 
     def __init__(self, config, state: dict, action_bounds=(-0.5, 0.5)):
         super().__init__(config, state)
@@ -133,6 +148,34 @@ class ChaoticReference(ReferenceLearner):
             p[weight] = p[weight] + cfg.actor_eta * td * layer * p[trace]
             p[bias] = (p[bias]
                        + cfg.actor_eta * cfg.actor_bias_eta_scale * td * layer * p[bias_trace])
+
+    def _target(self) -> dict:
+        """The target critic's weights, keyed as the critic's."""
+        return {key: self.p[key.replace("critic_", "target_")] for key in CRITIC_WEIGHTS}
+
+    def _evaluate(self, s):
+        """V(s) and the eligibility's step (the critic's), and V_T(s) cached."""
+        value = super()._evaluate(s)
+        on = self.config.critic_target_rate != 1.0
+        self.target_value = critic_value(self._target(), self.config.critic_value_offset,
+                                         s)[0] if on else value
+        return value
+
+    def _actor_td(self, reward, s_next, discount, td) -> float:
+        """TD^T_t (TD_t itself at rho = 1)."""
+        cfg = self.config
+        if cfg.critic_target_rate == 1.0:
+            return td
+        target_next = critic_value(self._target(), cfg.critic_value_offset, s_next)[0]
+        return reward + cfg.gamma * discount * target_next - self.target_value
+
+    def _critic_stepped(self) -> None:
+        """theta_T += rho (theta - theta_T); an exact copy at rho = 1."""
+        rho = self.config.critic_target_rate
+        for key in CRITIC_WEIGHTS:
+            target = key.replace("critic_", "target_")
+            self.p[target] = (self.p[key].copy() if rho == 1.0
+                              else self.p[target] + rho * (self.p[key] - self.p[target]))
 
     def _critic_td(self, td) -> float:
         """k TD_t on a negative TD error (k = critic_negative_td_scale), else TD_t."""
