@@ -156,8 +156,12 @@ class AgentConfig(ConfigFields):
     TD^T_t = r_{t+1} + gamma d_{t+1} V_T(s_{t+1}) - V_T(s_t). The critic itself learns on its
     own TD as before. Below 1 the actor keeps what the critic knew for about 1/rho learning
     steps after the critic has unlearnt it, e.g. when an environment change stops the
-    rewards; 0 holds the target where it is. Default 1: the target is the critic, and the
-    actor learns on the critic's own TD (the paper's)."""
+    rewards; 0 holds the target where it is. A new learner's target starts with a zero
+    read-out (V_T = 0: the actor first learns on the rewards alone); one loaded from a
+    checkpoint saved before this field starts as that checkpoint's critic. Default 1: the
+    target is the critic, and the actor learns on the critic's own TD (the paper's). Screened
+    at 5e-6 at the change it frees no trapped policy, and at 2e-6 from the start the dynamics
+    converge (docs/learning_history.md, "A target critic for the actor")."""
 
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].

@@ -20,7 +20,7 @@ config fields. Notation of one step t:
                                                     (k = kappa_s if TD^T_t > 0, else 1)
                                                     (sensitivity learning; off at eta_s = eta_f = 0)
             W += actor_eta TD^T_t C_t               critic  w += critic_eta TD_t e_t
-    target  theta_T += rho (theta - theta_T)        (theta_T = theta, a copy, at rho = 1)
+    target  theta_T += rho (theta - theta_T)        (at rho = 1 the target is the critic)
 """
 
 from __future__ import annotations
@@ -213,13 +213,10 @@ def follow_vector(t, w, rho):
 
 @njit(cache=True, inline="always")
 def target_follow(actor, critic, rho):
-    """theta_T += rho (theta - theta_T) for the four critic weights; at rho = 1 an exact copy
-    (theta_T + (theta - theta_T) need not round to theta)."""
+    """theta_T += rho (theta - theta_T) for the four critic weights. At rho = 1 nothing: the
+    target is the critic itself, never read here, and the learner's state dict writes it as a
+    copy of the critic (theta_T + (theta - theta_T) need not round to theta)."""
     if rho == 1.0:
-        actor.target_W_in[:, :] = critic.critic_W_in
-        actor.target_b_in[:] = critic.critic_b_in
-        actor.target_w_out[:] = critic.critic_w_out
-        actor.target_b_out[:] = critic.critic_b_out
         return
     follow_matrix(actor.target_W_in, critic.critic_W_in, rho)
     follow_vector(actor.target_b_in, critic.critic_b_in, rho)

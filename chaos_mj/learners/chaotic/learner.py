@@ -47,7 +47,9 @@ class ChaoticActorCritic(RecurrentActorCritic):
     (read-only x), `outputs` (copy of o), `last_action`, `in_episode`. `value` is the cached
     V(s_t) that the next TD subtracts. Arrays: `actor` (W_in, b_in, W_fb, W_out, b_out,
     traces C_in, c_b_in, C_out, c_b_out, state u, x, o, refractory record R, the latest step's
-    inputs s_last and x_before) and `critic`, also readable by name.
+    inputs s_last and x_before, the target critic's weights target_W_in, target_b_in,
+    target_w_out, target_b_out, not kept up to date at critic_target_rate 1, where the target
+    is the critic) and `critic`, also readable by name.
     """
 
     ACTOR = ChaoticActor
@@ -200,8 +202,13 @@ class ChaoticActorCritic(RecurrentActorCritic):
     def state_dict(self) -> dict[str, np.ndarray]:
         """Copies of every array and cached scalar; loading it resumes bit-identically.
 
-        The config is not included (save `config.to_dict()` next to it)."""
-        return self._state_arrays()
+        The config is not included (save `config.to_dict()` next to it). At
+        critic_target_rate 1 the target critic is the critic, and is written as its copy."""
+        d = self._state_arrays()
+        if self.config.critic_target_rate == 1.0:
+            d.update({key: d[critic].copy() for key, critic in TARGET_OF.items()},
+                     target_value=d["value"].copy())
+        return d
 
     def load_state_dict(self, d: dict[str, np.ndarray]) -> None:
         """Restore from `state_dict()`; keys, shapes and finiteness are checked first, so a bad

@@ -52,9 +52,10 @@ them::
                                                                   critic weight (bc_out: x kappa_c)
 
 The actor learns on the TD error of a target critic V_T, a copy of the critic (its four
-weights theta_T) that follows it slowly (rho = critic_target_rate; at rho = 1 the target is the
-critic, TD^T_t = TD_t, and theta_T is kept as an exact copy). Everywhere above where the actor
-learns (its traces' step and the sensitivity step) TD_t is TD^T_t::
+weights theta_T) that follows it slowly (rho = critic_target_rate; at rho = 1 the target is
+the critic, TD^T_t = TD_t, and the state dict holds a copy of the critic as theta_T).
+Everywhere above where the actor learns (its traces' step and the sensitivity step) TD_t is
+TD^T_t::
 
     TD^T_t = r_{t+1} + gamma d_{t+1} V_T(s_{t+1}) - V_T(s_t)     (theta_T before its step; V_T
                                                                  of s_t cached when acting)
@@ -170,12 +171,22 @@ class ChaoticReference(ReferenceLearner):
         return reward + cfg.gamma * discount * target_next - self.target_value
 
     def _critic_stepped(self) -> None:
-        """theta_T += rho (theta - theta_T); an exact copy at rho = 1."""
+        """theta_T += rho (theta - theta_T) (at rho = 1 the target is the critic: nothing)."""
         rho = self.config.critic_target_rate
+        if rho == 1.0:
+            return
         for key in CRITIC_WEIGHTS:
             target = key.replace("critic_", "target_")
-            self.p[target] = (self.p[key].copy() if rho == 1.0
-                              else self.p[target] + rho * (self.p[key] - self.p[target]))
+            self.p[target] = self.p[target] + rho * (self.p[key] - self.p[target])
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """As the learner's: at rho = 1 the target written as a copy of the critic."""
+        d = super().state_dict()
+        if self.config.critic_target_rate == 1.0:
+            for key in CRITIC_WEIGHTS:
+                d[key.replace("critic_", "target_")] = d[key].copy()
+            d["target_value"] = d["value"].copy()
+        return d
 
     def _critic_td(self, td) -> float:
         """k TD_t on a negative TD error (k = critic_negative_td_scale), else TD_t."""
