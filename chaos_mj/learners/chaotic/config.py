@@ -160,8 +160,9 @@ class AgentConfig(ConfigFields):
     read-out (V_T = 0: the actor first learns on the rewards alone); one loaded from a
     checkpoint saved before this field starts as that checkpoint's critic. Default 1: the
     target is the critic, and the actor learns on the critic's own TD (the paper's). Screened
-    at 5e-6 at the change it frees no trapped policy, and at 2e-6 from the start the dynamics
-    converge (docs/learning_history.md, "A target critic for the actor")."""
+    at 5e-6 at the change it frees neither of the two trapped policies tried, and at 2e-6
+    from the start the dynamics converge (docs/learning_history.md, "A target critic for the
+    actor")."""
 
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
