@@ -154,27 +154,30 @@ class ChaoticReference(ReferenceLearner):
         """The target critic's weights, keyed as the critic's."""
         return {key: self.p[key.replace("critic_", "target_")] for key in CRITIC_WEIGHTS}
 
+    def _target_on(self) -> bool:
+        """Whether the target is a critic of its own (rho < 1), not the critic itself."""
+        return self.config.critic_target_rate != 1.0
+
     def _evaluate(self, s):
         """V(s) and the eligibility's step (the critic's), and V_T(s) cached."""
         value = super()._evaluate(s)
-        on = self.config.critic_target_rate != 1.0
-        self.target_value = critic_value(self._target(), self.config.critic_value_offset,
-                                         s)[0] if on else value
+        self.target_value = (critic_value(self._target(), self.config.critic_value_offset,
+                                          s)[0] if self._target_on() else value)
         return value
 
     def _actor_td(self, reward, s_next, discount, td) -> float:
         """TD^T_t (TD_t itself at rho = 1)."""
         cfg = self.config
-        if cfg.critic_target_rate == 1.0:
+        if not self._target_on():
             return td
         target_next = critic_value(self._target(), cfg.critic_value_offset, s_next)[0]
         return reward + cfg.gamma * discount * target_next - self.target_value
 
     def _critic_stepped(self) -> None:
         """theta_T += rho (theta - theta_T) (at rho = 1 the target is the critic: nothing)."""
-        rho = self.config.critic_target_rate
-        if rho == 1.0:
+        if not self._target_on():
             return
+        rho = self.config.critic_target_rate
         for key in CRITIC_WEIGHTS:
             target = key.replace("critic_", "target_")
             self.p[target] = self.p[target] + rho * (self.p[key] - self.p[target])
@@ -182,7 +185,7 @@ class ChaoticReference(ReferenceLearner):
     def state_dict(self) -> dict[str, np.ndarray]:
         """As the learner's: at rho = 1 the target written as a copy of the critic."""
         d = super().state_dict()
-        if self.config.critic_target_rate == 1.0:
+        if not self._target_on():
             for key in CRITIC_WEIGHTS:
                 d[key.replace("critic_", "target_")] = d[key].copy()
             d["target_value"] = d["value"].copy()
