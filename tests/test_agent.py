@@ -637,6 +637,48 @@ def test_the_actor_learns_on_the_target_critics_td_and_the_target_follows_by_rho
                                    rtol=1e-12, atol=1e-15, err_msg=target)
 
 
+def shifted_target_step(target_shift, reward=1.0, **overrides):
+    """An agent of seed 4 whose target critic is the drawn critic with its value shifted by
+    `target_shift` (V_T = V + shift), after one learning step with `reward`; with the state
+    dict before that step."""
+    agent = ChaoticActorCritic(preset("default", actor_bias_eta_scale=1.0, **overrides),
+                               N_IN, N_OUT, seed=4)
+    for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
+        getattr(agent, target)[...] = getattr(agent, key)
+    agent.target_b_out[...] += target_shift
+    observations = observation_stream(2)
+    agent.begin_episode(observations[0])
+    before = agent.state_dict()
+    agent.observe(reward, observations[1], 1.0, False)
+    return agent.state_dict(), before
+
+
+def test_the_max_value_actor_learns_on_the_larger_of_the_two_values():
+    """actor_value_max: Phi = max(V, V_T). With the target above the critic everywhere the
+    actor makes the target's step (TD^T); below it everywhere, the critic's own (TD)."""
+    plain = shifted_target_step(0.0)[0]  # rho = 1: the paper's actor
+    above = shifted_target_step(5.0, critic_target_rate=0.5, actor_value_max=True)[0]
+    target = shifted_target_step(5.0, critic_target_rate=0.5)[0]
+    below = shifted_target_step(-5.0, critic_target_rate=0.5, actor_value_max=True)[0]
+    for key in ACTOR_KEYS:
+        assert np.array_equal(above[key], target[key]), key
+        assert np.array_equal(below[key], plain[key]), key
+        assert not np.array_equal(above[key], plain[key]), key
+
+
+@pytest.mark.parametrize("reward", [-1.0, 0.0, 1.0])
+def test_a_goal_following_target_follows_only_after_a_positive_reward(reward):
+    """critic_target_follows_goal: theta_T += rho (theta - theta_T) after a step with r > 0,
+    and no step at all otherwise; the critic learns on every step either way."""
+    after, before = shifted_target_step(0.0, reward, critic_target_rate=0.25,
+                                        critic_target_follows_goal=True)
+    for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
+        assert np.abs(after[key] - before[key]).max() > 0.0, key  # the critic learned
+        want = before[target] + 0.25 * (after[key] - before[target]) if reward > 0 else \
+            before[target]
+        np.testing.assert_allclose(after[target], want, rtol=1e-12, atol=1e-15, err_msg=target)
+
+
 def test_the_target_is_the_critic_at_rate_1_and_holds_at_rate_0():
     observations, rewards = observation_stream(60), np.linspace(-1.0, 1.0, 60)
     plain = ChaoticActorCritic(preset("default"), N_IN, N_OUT, seed=6)

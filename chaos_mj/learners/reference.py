@@ -161,7 +161,7 @@ class ReferenceLearner:
                 rate = cfg.critic_eta * (kappa if key == "critic_b_out" else 1.0)
                 self.p[key] = (self.p[key]
                                + rate * critic_td * self.p[key.replace("critic_", "elig_")])
-            self._critic_stepped()
+            self._critic_stepped(reward)
         self.last_td = td
         if last:
             self.last_value, self.in_episode = value_next, False
@@ -178,8 +178,8 @@ class ReferenceLearner:
         """The TD error the actor learns on, before the critic's step (TD_t itself)."""
         return td
 
-    def _critic_stepped(self) -> None:
-        """After the critic's step (nothing here)."""
+    def _critic_stepped(self, reward) -> None:
+        """After the critic's step on a step with this reward (nothing here)."""
 
     def _evaluate(self, s):
         """V(s) and e <- gamma lambda e + dV(s)/dw."""

@@ -164,6 +164,19 @@ class AgentConfig(ConfigFields):
     from the start the dynamics converge (docs/learning_history.md, "A target critic for the
     actor")."""
 
+    critic_target_follows_goal: bool = False
+    """If true, the target critic (critic_target_rate rho < 1) follows the critic only after a
+    step whose reward is positive (a reached goal), not after every critic step: the target
+    is the critic as it was where rewards last came, and holds while none come. Default
+    false: it follows after every step."""
+
+    actor_value_max: bool = False
+    """If true (with critic_target_rate rho < 1), the actor learns on the TD error of the
+    larger of the critic's and the target's values, Phi(s) = max(V(s), V_T(s)):
+    TD^A_t = r_{t+1} + gamma d_{t+1} Phi(s_{t+1}) - Phi(s_t). The actor then follows the
+    critic wherever it values a state at least as high as the target does, and the target
+    where the critic has unlearnt it. Default false: the actor learns on V_T alone (TD^T)."""
+
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
     0 is plain one-step back-propagation toward r + gamma V(s'). Default 0.9; paper form 0."""

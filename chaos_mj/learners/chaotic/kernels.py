@@ -15,12 +15,15 @@ config fields. Notation of one step t:
     traces  C[j,i] <- (1 - |dy_j|) C[j,i] + dy_j in_i     (dy = y_t - y_{t-1}; bias: in_i = 1)
     TD_t = r_{t+1} + gamma * discount * V(s_{t+1}) - V(s_t)
     TD^T_t = r_{t+1} + gamma * discount * V_T(s_{t+1}) - V_T(s_t)   (the target critic's;
-             = TD_t at critic_target_rate rho = 1)
+             = TD_t at critic_target_rate rho = 1; with actor_value_max V and V_T are each
+             max(V, V_T) here)
     actor   w_j += (-eta_s k TD^T_t + eta_f [sigma_j < sigma_min]) d ln sigma_j / dw_j
                                                     (k = kappa_s if TD^T_t > 0, else 1)
                                                     (sensitivity learning; off at eta_s = eta_f = 0)
             W += actor_eta TD^T_t C_t               critic  w += critic_eta TD_t e_t
-    target  theta_T += rho (theta - theta_T)        (at rho = 1 the target is the critic)
+    target  theta_T += rho (theta - theta_T)        (at rho = 1 the target is the critic;
+                                                    with critic_target_follows_goal only
+                                                    where r_{t+1} > 0)
 """
 
 from __future__ import annotations
@@ -55,8 +58,11 @@ ChaoticParams = namedtuple("ChaoticParams", [
     "critic_eta", "critic_bias_eta_scale", "gamma", "refractoriness", "refractory_decay",
     "actor_output_eta_scale", "sensitivity_eta", "sensitivity_floor", "sensitivity_floor_eta",
     "sensitivity_better_scale", "critic_negative_td_scale", "critic_target_rate",
+    "target_follows_goal", "actor_value_max",
 ])  # fmt: skip
-"""Constants of a run: leak = 1/tau, decay = gamma * critic_lambda, the rest config fields."""
+"""Constants of a run: leak = 1/tau, decay = gamma * critic_lambda, target_follows_goal and
+actor_value_max the config's critic_target_follows_goal and actor_value_max as 1.0 / 0.0,
+the rest config fields."""
 
 
 @njit(cache=True, inline="always")
@@ -244,13 +250,15 @@ def observe_step(actor, critic, params, value, target_value, reward, s_next, dis
            `value` is the cached V(s_t))
         2) if learn:  TD^T_t = r_{t+1} + gamma * discount * V_T(s_{t+1}) - V_T(s_t) (the
                       target critic; `target_value` is the cached V_T(s_t); TD^T_t = TD_t at
-                      critic_target_rate 1), the sensitivity step on TD^T_t
+                      critic_target_rate 1; with actor_value_max each V_T is max(V, V_T)),
+                      the sensitivity step on TD^T_t
                       (`sensitivity_learn`, if on), then
                       W += actor_eta TD^T_t C_t  (actor; biases at actor_eta * bias scale,
                       the output layer times actor_output_eta_scale),
                       w += critic_eta k TD_t e_t  (critic; output bias at critic_eta * its
                       scale; k = critic_negative_td_scale if TD_t < 0, else 1),
-                      theta_T += rho (theta - theta_T)  (`target_follow`)
+                      theta_T += rho (theta - theta_T)  (`target_follow`; with
+                      critic_target_follows_goal only if r_{t+1} > 0)
         3) if not last:  act on s_{t+1} (new hidden state, outputs, traces) and compute
            V(s_{t+1}) and its gradient with the updated critic, for the next TD, and V_T(s_{t+1}).
 
@@ -263,9 +271,12 @@ def observe_step(actor, critic, params, value, target_value, reward, s_next, dis
     if learn:
         actor_td = td
         if params.critic_target_rate != 1.0:
-            actor_td = (reward + params.gamma * discount
-                        * target_value_of(actor, critic, params, s_next, value_next)
-                        - target_value)
+            target_next = target_value_of(actor, critic, params, s_next, value_next)
+            if params.actor_value_max != 0.0:
+                actor_td = (reward + params.gamma * discount * max(value_next, target_next)
+                            - max(value, target_value))
+            else:
+                actor_td = reward + params.gamma * discount * target_next - target_value
         if sensitivity_on(params):
             better = params.sensitivity_better_scale if actor_td > 0.0 else 1.0
             sensitivity_learn(actor, -params.sensitivity_eta * better * actor_td,
@@ -277,7 +288,8 @@ def observe_step(actor, critic, params, value, target_value, reward, s_next, dis
         critic_td = td * params.critic_negative_td_scale if td < 0.0 else td
         shared.critic_learn(critic, params.critic_eta * critic_td,
                             params.critic_eta * params.critic_bias_eta_scale * critic_td)
-        target_follow(actor, critic, params.critic_target_rate)
+        if params.target_follows_goal == 0.0 or reward > 0.0:
+            target_follow(actor, critic, params.critic_target_rate)
     if last:
         return td, value_next, value_next, target_value, 0.0
     new_value, new_target_value, output_change = act_and_evaluate(actor, critic, params, s_next)

@@ -78,7 +78,9 @@ class ChaoticActorCritic(RecurrentActorCritic):
             sensitivity_floor_eta=config.sensitivity_floor_eta,
             sensitivity_better_scale=config.sensitivity_better_scale,
             critic_negative_td_scale=config.critic_negative_td_scale,
-            critic_target_rate=config.critic_target_rate)
+            critic_target_rate=config.critic_target_rate,
+            target_follows_goal=float(config.critic_target_follows_goal),
+            actor_value_max=float(config.actor_value_max))
         self.target_value = 0.0
         # With refractoriness the dynamics' state is (u, R); without it R stays 0 and is not
         # part of the state. Either way the Lyapunov measures perturb u alone, as the paper.
@@ -124,8 +126,9 @@ class ChaoticActorCritic(RecurrentActorCritic):
 
         1) TD = reward + gamma * discount * V(obs) - V(previous obs), current critic weights;
         2) if learn: actor W += eta * TD^T * C (current traces; TD^T the target critic's
-           TD, TD itself at critic_target_rate 1), critic w += eta_c * TD * e, and the target
-           follows the critic;
+           TD, or that of max(V, V_T) with actor_value_max, TD itself at critic_target_rate
+           1), critic w += eta_c * TD * e, and the target follows the critic (with
+           critic_target_follows_goal only after a positive reward);
         3) if not last: act on obs, cache V(obs) (updated critic) and return the action;
            if last: end the episode and return None.
         discount: 0 at a true terminal (goal), 1 otherwise (a time-limit cut still bootstraps).

@@ -59,7 +59,14 @@ TD^T_t::
 
     TD^T_t = r_{t+1} + gamma d_{t+1} V_T(s_{t+1}) - V_T(s_t)     (theta_T before its step; V_T
                                                                  of s_t cached when acting)
-    theta_T += rho (theta - theta_T)                             (after the critic's step)
+    theta_T += rho (theta - theta_T)                             (after the critic's step;
+                                                                 with critic_target_follows_goal
+                                                                 only where r_{t+1} > 0)
+
+With actor_value_max the actor learns instead on the larger of the two values,
+Phi(s) = max(V(s), V_T(s)) (V of s_{t+1} with the critic's weights before its step, as TD_t's)::
+
+    TD^A_t = r_{t+1} + gamma d_{t+1} Phi(s_{t+1}) - Phi(s_t)
 
 The reported output change is mean_k |do_t,k|.
 
@@ -166,16 +173,22 @@ class ChaoticReference(ReferenceLearner):
         return value
 
     def _actor_td(self, reward, s_next, discount, td) -> float:
-        """TD^T_t (TD_t itself at rho = 1)."""
+        """TD^T_t, or TD^A_t on Phi = max(V, V_T) (TD_t itself at rho = 1)."""
         cfg = self.config
         if not self._target_on():
             return td
         target_next = critic_value(self._target(), cfg.critic_value_offset, s_next)[0]
+        if cfg.actor_value_max:
+            value_next = critic_value(self.p, cfg.critic_value_offset, s_next)[0]
+            return (reward + cfg.gamma * discount * max(value_next, target_next)
+                    - max(self.value, self.target_value))
         return reward + cfg.gamma * discount * target_next - self.target_value
 
-    def _critic_stepped(self) -> None:
-        """theta_T += rho (theta - theta_T) (at rho = 1 the target is the critic: nothing)."""
-        if not self._target_on():
+    def _critic_stepped(self, reward) -> None:
+        """theta_T += rho (theta - theta_T), after every step, or with critic_target_follows_goal
+        after a step with a positive reward only (at rho = 1 the target is the critic:
+        nothing)."""
+        if not self._target_on() or (self.config.critic_target_follows_goal and reward <= 0.0):
             return
         rho = self.config.critic_target_rate
         for key in CRITIC_WEIGHTS:
