@@ -168,14 +168,19 @@ class AgentConfig(ConfigFields):
     """If true, the target critic (critic_target_rate rho < 1) follows the critic only after a
     step whose reward is positive (a reached goal), not after every critic step: the target
     is the critic as it was where rewards last came, and holds while none come. Default
-    false: it follows after every step."""
+    false: it follows after every step. With actor_value_max and rho = 0.02, a memory of
+    what was achievable: screened on ten seeds, not adopted (docs/learning_history.md, "A
+    memory of what was achievable")."""
 
     actor_value_max: bool = False
     """If true (with critic_target_rate rho < 1), the actor learns on the TD error of the
     larger of the critic's and the target's values, Phi(s) = max(V(s), V_T(s)):
     TD^A_t = r_{t+1} + gamma d_{t+1} Phi(s_{t+1}) - Phi(s_t). The actor then follows the
     critic wherever it values a state at least as high as the target does, and the target
-    where the critic has unlearnt it. Default false: the actor learns on V_T alone (TD^T)."""
+    where the critic has unlearnt it. Default false: the actor learns on V_T alone (TD^T).
+    With critic_target_follows_goal it frees three of five trapped policies at the change,
+    and from the start learns the task with shorter paths, but its own policies are trapped
+    as often (docs/learning_history.md, "A memory of what was achievable")."""
 
     critic_lambda: float = 0.9
     """lambda of the critic's TD(lambda) eligibility e <- gamma*lambda*e + dV(s_t)/dw, in [0, 1].
