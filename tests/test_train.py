@@ -218,6 +218,7 @@ def cli(capsys, *argv):
     (["--set", "bogus=1"], "unknown agent config field(s): bogus"),
     (["--set", "actor_eta=fast"], "actor_eta must be float"),
     (["--set", "gamma=1.5"], "gamma must lie in [0, 1]"),
+    (["--set", "actor_value_max=true"], "need critic_target_rate < 1"),
     (["--episodes", "0"], "episodes must be a positive integer"),
     (["--episodes", "-5"], "episodes must be a positive integer"),
     (["--preset", "nope"], "unknown preset 'nope'"),

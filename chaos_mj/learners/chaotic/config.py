@@ -211,6 +211,10 @@ class AgentConfig(ConfigFields):
         if not 0.0 <= self.sensitivity_better_scale <= 1.0:
             raise UserError("sensitivity_better_scale must be in [0, 1], got "
                             f"{self.sensitivity_better_scale}")
+        if self.critic_target_rate == 1.0 and (self.critic_target_follows_goal
+                                                or self.actor_value_max):
+            raise UserError("critic_target_follows_goal and actor_value_max need "
+                            "critic_target_rate < 1 (at 1 the target is the critic itself)")
         if not 0.0 <= self.refractory_decay < 1.0:
             raise UserError(f"refractory_decay must be in [0, 1), got {self.refractory_decay}")
         self.check_ranges(
