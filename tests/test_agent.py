@@ -602,18 +602,21 @@ TARGET_KEYS = tuple(key.replace("critic_", "target_") for key in CRITIC_KEYS)
 ACTOR_KEYS = ("W_in", "b_in", "W_out", "b_out")
 
 
-def one_learning_step(rate, critic_w_out_factor=1.0):
-    """An agent of seed 4 after one learning step (reward 1), its target critic set to the
-    drawn critic and then the critic's output weights multiplied by `critic_w_out_factor`;
-    with the state dict before that step."""
-    agent = ChaoticActorCritic(preset("default", critic_target_rate=rate, actor_bias_eta_scale=1.0),
+def one_learning_step(reward=1.0, critic_w_out_factor=1.0, target_shift=0.0, **overrides):
+    """An agent of seed 4 after one learning step with `reward`, its target critic set to the
+    drawn critic with its value shifted by `target_shift` (V_T = V + shift), and then the
+    critic's output weights multiplied by `critic_w_out_factor`; with the state dict before
+    that step. `overrides`: learner fields (the actor's biases learn)."""
+    agent = ChaoticActorCritic(preset("default", actor_bias_eta_scale=1.0, **overrides),
                                N_IN, N_OUT, seed=4)
-    agent.target_w_out[:] = agent.critic_w_out
+    for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
+        getattr(agent, target)[...] = getattr(agent, key)
+    agent.target_b_out[...] += target_shift
     agent.critic_w_out[:] *= critic_w_out_factor
     observations = observation_stream(2)
     agent.begin_episode(observations[0])
     before = agent.state_dict()
-    agent.observe(1.0, observations[1], 1.0, False)
+    agent.observe(reward, observations[1], 1.0, False)
     return agent, before
 
 
@@ -622,9 +625,9 @@ def test_the_actor_learns_on_the_target_critics_td_and_the_target_follows_by_rho
     whose critic was changed while its target kept the drawn weights makes the plain
     learner's actor step (whose critic is those weights), and a different one at rho = 1.
     The critic steps on its own TD; then theta_T += rho (theta - theta_T)."""
-    plain, _ = one_learning_step(1.0)
-    lagged, before = one_learning_step(0.25, critic_w_out_factor=-2.0)
-    changed, _ = one_learning_step(1.0, critic_w_out_factor=-2.0)
+    plain, _ = one_learning_step()
+    lagged, before = one_learning_step(critic_w_out_factor=-2.0, critic_target_rate=0.25)
+    changed, _ = one_learning_step(critic_w_out_factor=-2.0)
     after = lagged.state_dict()
     for key in ACTOR_KEYS:
         assert np.abs(after[key] - before[key]).max() > 0.0, key
@@ -637,29 +640,15 @@ def test_the_actor_learns_on_the_target_critics_td_and_the_target_follows_by_rho
                                    rtol=1e-12, atol=1e-15, err_msg=target)
 
 
-def shifted_target_step(target_shift, reward=1.0, **overrides):
-    """An agent of seed 4 whose target critic is the drawn critic with its value shifted by
-    `target_shift` (V_T = V + shift), after one learning step with `reward`; with the state
-    dict before that step."""
-    agent = ChaoticActorCritic(preset("default", actor_bias_eta_scale=1.0, **overrides),
-                               N_IN, N_OUT, seed=4)
-    for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
-        getattr(agent, target)[...] = getattr(agent, key)
-    agent.target_b_out[...] += target_shift
-    observations = observation_stream(2)
-    agent.begin_episode(observations[0])
-    before = agent.state_dict()
-    agent.observe(reward, observations[1], 1.0, False)
-    return agent.state_dict(), before
-
-
 def test_the_max_value_actor_learns_on_the_larger_of_the_two_values():
     """actor_value_max: Phi = max(V, V_T). With the target above the critic everywhere the
     actor makes the target's step (TD^T); below it everywhere, the critic's own (TD)."""
-    plain = shifted_target_step(0.0)[0]  # rho = 1: the paper's actor
-    above = shifted_target_step(5.0, critic_target_rate=0.5, actor_value_max=True)[0]
-    target = shifted_target_step(5.0, critic_target_rate=0.5)[0]
-    below = shifted_target_step(-5.0, critic_target_rate=0.5, actor_value_max=True)[0]
+    plain = one_learning_step()[0].state_dict()  # rho = 1: the paper's actor
+    above = one_learning_step(target_shift=5.0, critic_target_rate=0.5,
+                              actor_value_max=True)[0].state_dict()
+    target = one_learning_step(target_shift=5.0, critic_target_rate=0.5)[0].state_dict()
+    below = one_learning_step(target_shift=-5.0, critic_target_rate=0.5,
+                              actor_value_max=True)[0].state_dict()
     for key in ACTOR_KEYS:
         assert np.array_equal(above[key], target[key]), key
         assert np.array_equal(below[key], plain[key]), key
@@ -670,8 +659,9 @@ def test_the_max_value_actor_learns_on_the_larger_of_the_two_values():
 def test_a_goal_following_target_follows_only_after_a_positive_reward(reward):
     """critic_target_follows_goal: theta_T += rho (theta - theta_T) after a step with r > 0,
     and no step at all otherwise; the critic learns on every step either way."""
-    after, before = shifted_target_step(0.0, reward, critic_target_rate=0.25,
-                                        critic_target_follows_goal=True)
+    agent, before = one_learning_step(reward, critic_target_rate=0.25,
+                                      critic_target_follows_goal=True)
+    after = agent.state_dict()
     for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
         assert np.abs(after[key] - before[key]).max() > 0.0, key  # the critic learned
         want = before[target] + 0.25 * (after[key] - before[target]) if reward > 0 else \

@@ -154,7 +154,7 @@ class ReferenceLearner:
         value_next, _ = critic_value(self.p, cfg.critic_value_offset, s_next)
         td = reward + cfg.gamma * discount * value_next - self.value
         if learn:
-            self._learn_actor(self._actor_td(reward, s_next, discount, td))
+            self._learn_actor(self._actor_td(reward, s_next, discount, td, value_next))
             kappa = 1.0 if self.CRITIC_BIAS_SCALE is None else getattr(cfg, self.CRITIC_BIAS_SCALE)
             critic_td = self._critic_td(td)
             for key in CRITIC_WEIGHTS:
@@ -174,8 +174,9 @@ class ReferenceLearner:
         """The TD error the critic steps on (the learner's own: TD_t itself)."""
         return td
 
-    def _actor_td(self, reward, s_next, discount, td) -> float:
-        """The TD error the actor learns on, before the critic's step (TD_t itself)."""
+    def _actor_td(self, reward, s_next, discount, td, value_next) -> float:
+        """The TD error the actor learns on, before the critic's step (TD_t itself);
+        `value_next` is V(s_{t+1}) of TD_t."""
         return td
 
     def _critic_stepped(self, reward) -> None:

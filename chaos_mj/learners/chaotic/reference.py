@@ -172,14 +172,13 @@ class ChaoticReference(ReferenceLearner):
                                           s)[0] if self._target_on() else value)
         return value
 
-    def _actor_td(self, reward, s_next, discount, td) -> float:
+    def _actor_td(self, reward, s_next, discount, td, value_next) -> float:
         """TD^T_t, or TD^A_t on Phi = max(V, V_T) (TD_t itself at rho = 1)."""
         cfg = self.config
         if not self._target_on():
             return td
         target_next = critic_value(self._target(), cfg.critic_value_offset, s_next)[0]
         if cfg.actor_value_max:
-            value_next = critic_value(self.p, cfg.critic_value_offset, s_next)[0]
             return (reward + cfg.gamma * discount * max(value_next, target_next)
                     - max(self.value, self.target_value))
         return reward + cfg.gamma * discount * target_next - self.target_value
