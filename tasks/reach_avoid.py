@@ -86,7 +86,8 @@ class ReachAvoid(ChaosTask):
             model.ptr, body_exclude=ids["robot"],
             geom_groups=(GOAL_GROUP, OBSTACLE_GROUP), n_cells=self.config.n_cells,
             rays_per_cell=self.config.rays_per_cell, sensor_range=self.config.sensor_range,
-            elevations_deg=self.config.elevations(), cell_value=self.config.cell_value)
+            elevations_deg=self.config.elevations(), cell_value=self.config.cell_value,
+            view_distance=self.config.fog_distance or None)
         # The drive groups (robot contract): every left* actuator takes the left command.
         self._actuators = list(physics.drive.left + physics.drive.right)
         self._n_left = len(physics.drive.left)

@@ -106,6 +106,13 @@ class ReachAvoidConfig:
     obstacle sensor and the obstacle's input the goal sensor (after ``goal_drive_floor``,
     which stays on the goal sensor: a fresh agent's task is the original with its inputs
     relabelled). A trained policy drives at the obstacle, where each touch is penalised."""
+    fog_distance: float = 0.0
+    """Environment change: if > 0, a fog hides everything farther than this from both
+    sensors (a ray beyond it reads a miss); a nearer object reads as before, 1 - d /
+    sensor_range. A trained policy, which always saw the goal, must search for it; once the
+    goal is in sight, what it learned still holds. 0: no fog. At 5 m it is not re-learned:
+    where nothing is seen the critic cannot tell places apart, and a fresh agent does as well
+    (docs/reproduction.md, "Other changes on today's policies")."""
     tip_angle: float = 45.0
     """Tilt (degrees between the robot's z axis and the vertical: roll and pitch together)
     beyond which a variant's robot has tipped over: the episode ends (discount 0) and its
@@ -183,6 +190,10 @@ class ReachAvoidConfig:
             raise TaskError(f"reach_avoid option rotate_sensors must be a multiple of the cell "
                             f"width {360 / self.n_cells:g} degrees within [-360, 360], "
                             f"got {self.rotate_sensors!r}")
+        number("fog_distance")
+        if self.fog_distance < 0:
+            raise TaskError("reach_avoid option fog_distance must be >= 0 (0: no fog), "
+                            f"got {self.fog_distance!r}")
         number("tip_angle", positive=True)
         self.robot_path()
         self.scene_path()

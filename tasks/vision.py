@@ -40,7 +40,7 @@ class OmniVision:
     def __init__(self, model: mujoco.MjModel, body_exclude: int,
                  geom_groups: tuple[int, ...], n_cells: int = 72, rays_per_cell: int = 3,
                  sensor_range: float = 30.0, elevations_deg: tuple[float, ...] = (0.0,),
-                 cell_value: str = "closeness"):
+                 cell_value: str = "closeness", view_distance: float | None = None):
         if cell_value not in CELL_VALUES:
             raise ValueError(f"cell_value must be one of {', '.join(CELL_VALUES)}, "
                              f"got {cell_value!r}")
@@ -50,6 +50,9 @@ class OmniVision:
         self.n_cells = n_cells
         self.rays_per_cell = rays_per_cell
         self.sensor_range = float(sensor_range)
+        # Rays find nothing beyond view_distance (a fog); a nearer hit reads as without it.
+        self.view_distance = (self.sensor_range if view_distance is None
+                              else min(float(view_distance), self.sensor_range))
         self.n_rings = len(elevations_deg)
         self.n_rays = self.n_rings * n_cells * rays_per_cell
 
@@ -101,8 +104,8 @@ class OmniVision:
             mujoco.mj_multiRay(self._model, data, origin, vec, mask, 1, self._body_exclude,
                                self._geomid, row, None, self.n_rays, self.sensor_range)
         cells = np.empty((len(self._masks), self.n_rings * self.n_cells))
-        _cells_from_distances(dist, self.sensor_range, self.rays_per_cell, self._coverage,
-                              cells)
+        _cells_from_distances(dist, self.sensor_range, self.view_distance, self.rays_per_cell,
+                              self._coverage, cells)
         return cells
 
 
@@ -128,14 +131,14 @@ def _frame_rays(local, mat, vec):
 
 
 @numba.njit(cache=True)
-def _cells_from_distances(dist, sensor_range, rays_per_cell, coverage, cells):
-    """cells[g, i] = mean over the cell's rays of (1 - d / range) on a hit (d >= 0), 0 on a
-    miss; with ``coverage``, of 1 on a hit."""
+def _cells_from_distances(dist, sensor_range, view_distance, rays_per_cell, coverage, cells):
+    """cells[g, i] = mean over the cell's rays of (1 - d / range) on a hit (0 <= d <=
+    view_distance), 0 on a miss; with ``coverage``, of 1 on a hit."""
     for g in range(cells.shape[0]):
         for i in range(cells.shape[1]):
             total = 0.0
             for r in range(i * rays_per_cell, (i + 1) * rays_per_cell):
                 d = dist[g, r]
-                if d >= 0.0:
+                if 0.0 <= d <= view_distance:
                     total += 1.0 if coverage else 1.0 - d / sensor_range
             cells[g, i] = total / rays_per_cell

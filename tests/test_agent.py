@@ -687,6 +687,26 @@ def test_the_target_is_the_critic_at_rate_1_and_holds_at_rate_0():
     assert held.target_value == 0.0  # V_T = 0 held: the actor learned on the rewards alone
 
 
+def test_a_target_started_as_the_critic_values_every_state_as_the_critic_does():
+    """critic_target_starts_as_critic: all four target weights are the drawn critic's, so
+    V_T = V from the first step, and every other weight is drawn as without it."""
+    observations = observation_stream(3)
+    plain = ChaoticActorCritic(preset("default", critic_target_rate=0.0), N_IN, N_OUT, seed=6)
+    copied = ChaoticActorCritic(preset("default", critic_target_rate=0.0,
+                                       critic_target_starts_as_critic=True), N_IN, N_OUT, seed=6)
+    start, copied_start = plain.state_dict(), copied.state_dict()
+    assert copied_start["critic_w_out"].any()
+    for key, target in zip(CRITIC_KEYS, TARGET_KEYS):
+        assert np.array_equal(copied_start[target], copied_start[key]), target
+    for key in start:
+        if key not in ("target_w_out", "target_b_out"):
+            assert np.array_equal(copied_start[key], start[key]), key
+    copied.begin_episode(observations[0])
+    assert copied.target_value == copied.value != 0.0
+    plain.begin_episode(observations[0])
+    assert plain.target_value == 0.0
+
+
 def test_a_state_dict_without_a_target_critic_loads_with_the_critic_as_its_target():
     """Checkpoints made before the target critic existed: the actor learned on the critic."""
     agent = ChaoticActorCritic(preset("default"), N_IN, N_OUT, seed=2)

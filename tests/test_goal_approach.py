@@ -42,6 +42,26 @@ def test_the_bands_account_for_every_step_and_a_silent_robot_never_approaches(tm
         assert np.isnan(row["heading"])
 
 
+def constant_command(path, target, bias):
+    """The checkpoint at ``path`` rewritten to ``target``: no read-out weights and an output
+    bias of ``bias``, so the actor's outputs are the same on every step."""
+    with np.load(path) as arrays:
+        arrays = dict(arrays)
+    arrays["agent.W_out"] = np.zeros_like(arrays["agent.W_out"])
+    arrays["agent.b_out"] = np.full_like(arrays["agent.b_out"], bias)
+    np.savez(target, **arrays)
+    return target
+
+
+def test_reversing_counts_the_steps_driven_backwards(tmp_path):
+    trained = checkpoint(tmp_path, "run")
+    for bias, reversing in ((-20.0, 1.0), (20.0, 0.0)):  # full speed back, full speed ahead
+        rows = goal_approach(constant_command(trained, trained.with_name(f"b{bias:+g}.npz"), bias),
+                             episodes=1, seed=1)
+        assert max(row["speed"] for row in rows) > 0.1
+        assert all(row["reversing"] == reversing for row in rows if row["speed"] > 0.05)
+
+
 def test_the_script_prints_the_bands_and_bad_input_is_one_error_line(tmp_path):
     run_dir = checkpoint(tmp_path, "run").parents[1]
     result = subprocess.run([sys.executable, str(SCRIPT), str(run_dir), "--episodes", "1"],

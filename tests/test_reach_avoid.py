@@ -349,6 +349,27 @@ def test_sensors_flipped_front_to_back_see_the_goal_ahead_behind():
         make_env(rotate_sensors=7.0)
 
 
+def test_fog_hides_objects_beyond_its_distance_and_leaves_nearer_ones_as_they_were():
+    # The goal (radius 1) is 8 m from the robot at (0, 0), its near surface 7 m; the obstacle
+    # (radius 1.5) 4 m, its surface 2.5 m.
+    plain, fogged, thick = make_env(), make_env(fog_distance=6.0), make_env(fog_distance=2.0)
+    for heading_deg in (0, 130):
+        a = start(plain, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(4.0, 0.0))
+        b = start(fogged, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(4.0, 0.0))
+        c = start(thick, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(4.0, 0.0))
+        assert a.observation["goal"].sum() > 0 and a.observation["obstacle"].sum() > 0
+        assert not b.observation["goal"].any()  # beyond the fog: not even the floor sees it
+        np.testing.assert_array_equal(b.observation["obstacle"], a.observation["obstacle"])
+        assert not c.observation["obstacle"].any()
+    near = start(fogged, (0.0, 4.0), 0.0, obstacle_xy=(4.0, -4.0))  # goal surface at 3 m
+    np.testing.assert_array_equal(near.observation["goal"],
+                                  start(plain, (0.0, 4.0), 0.0,
+                                        obstacle_xy=(4.0, -4.0)).observation["goal"])
+    assert near.observation["goal"].any()
+    with pytest.raises(tasks.TaskError, match="fog_distance must be >= 0"):
+        make_env(fog_distance=-1.0)
+
+
 @pytest.mark.parametrize("goal_position", [(0.0, 8.0), (8.9, 8.9)])
 def test_a_far_goal_is_detected_at_every_heading(goal_position):
     env = make_env(goal_position=goal_position)

@@ -13,6 +13,8 @@ episodes that reach the goal and those that time out, and each band gives:
   speed is the step's length at full speed);
 - the speed (m a step) and the heading of the motion against the goal's direction: the mean
   cosine over the steps that moved (1: straight at the goal, 0: no better than chance);
+- reversing: the fraction of the steps that moved on which the robot drove backwards (its
+  motion against its own heading), as a policy that backs onto a goal behind it does;
 - the goal sensor as the networks see it: the sum of its cells, and how many are lit.
 
 A policy that has learned the goal's direction approaches at every distance. One that
@@ -41,21 +43,22 @@ MOVED = 0.01  # m: a step shorter than this has no heading to compare with the g
 def goal_approach(checkpoint_path: Path, episodes: int = 100, seed: int = 999,
                   bands=BANDS, task_options: dict | None = None) -> list[dict]:
     """One row per (band, outcome) with steps in it: {"band": (lo, hi), "outcome":
-    "reached" or "timed out", "steps", "approach", "speed", "heading", "goal_sum",
-    "goal_cells"}; see the module docstring. The task must be an arena task (its goal from
-    ``arena()``); the goal sensor's columns are NaN unless it has ``goal_cells``.
+    "reached" or "timed out", "steps", "approach", "speed", "heading", "reversing",
+    "goal_sum", "goal_cells"}; see the module docstring. The task must be an arena task (its
+    goal from ``arena()``); the goal sensor's columns are NaN unless it has ``goal_cells``.
     ``task_options`` go on top of the run's own (None: its task as trained)."""
     loaded = load_agent(checkpoint_path)
     agent, env = loaded.agent, make_env(loaded.run_config, task_options)
     env.task.random.seed(seed)  # the same layouts for every checkpoint
     goal = np.asarray(env.task.arena(env.physics).goal_xy, dtype=float)
     goal_cells = getattr(env.task, "goal_cells", None)
-    per_step = []  # (reached, distance, approach, step length, cos, goal sum, lit cells)
+    # (reached, distance, approach, step length, cos, backwards, goal sum, lit cells)
+    per_step = []
     for _ in range(episodes):
         positions, sensed = [], []
 
         def record(env_, timestep, action):
-            positions.append(env_.task.robot_pose(env_.physics)[:2].copy())
+            positions.append(env_.task.robot_pose(env_.physics)[:3].copy())
             if goal_cells is None:  # a task that does not say which cells see the goal
                 sensed.append((np.nan, np.nan))
                 return
@@ -63,7 +66,8 @@ def goal_approach(checkpoint_path: Path, episodes: int = 100, seed: int = 999,
             sensed.append((float(cells.sum()), int(np.count_nonzero(cells))))
 
         stats = run_episode(env, agent, learn=False, on_step=record)
-        xy = np.array(positions)
+        pose = np.array(positions)
+        xy, heading = pose[:, :2], pose[:-1, 2]
         to_goal = goal - xy[:-1]
         distance = np.linalg.norm(to_goal, axis=1)
         motion = xy[1:] - xy[:-1]
@@ -71,9 +75,12 @@ def goal_approach(checkpoint_path: Path, episodes: int = 100, seed: int = 999,
         approach = distance - np.linalg.norm(goal - xy[1:], axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             cosine = np.sum(motion * to_goal, axis=1) / (length * distance)
+        forward = motion[:, 0] * np.cos(heading) + motion[:, 1] * np.sin(heading)
         for t in range(len(distance)):
+            moved = length[t] >= MOVED
             per_step.append((bool(stats.success), distance[t], approach[t], length[t],
-                             cosine[t] if length[t] >= MOVED else np.nan, *sensed[t]))
+                             cosine[t] if moved else np.nan,
+                             float(forward[t] < 0) if moved else np.nan, *sensed[t]))
     table = np.array(per_step, dtype=float)
     rows = []
     for lo, hi in bands:
@@ -81,13 +88,15 @@ def goal_approach(checkpoint_path: Path, episodes: int = 100, seed: int = 999,
             part = table[(table[:, 0] == reached) & (table[:, 1] >= lo) & (table[:, 1] < hi)]
             if not len(part):
                 continue
-            moved = part[~np.isnan(part[:, 4]), 4]
+            moved = ~np.isnan(part[:, 4])
             rows.append({"band": (lo, hi), "outcome": outcome, "steps": len(part),
                          "approach": float(part[:, 2].mean()),
                          "speed": float(part[:, 3].mean()),
-                         "heading": float(moved.mean()) if len(moved) else float("nan"),
-                         "goal_sum": float(part[:, 5].mean()),
-                         "goal_cells": float(part[:, 6].mean())})
+                         "heading": float(part[moved, 4].mean()) if moved.any() else float("nan"),
+                         "reversing": (float(part[moved, 5].mean()) if moved.any()
+                                       else float("nan")),
+                         "goal_sum": float(part[:, 6].mean()),
+                         "goal_cells": float(part[:, 7].mean())})
     return rows
 
 
@@ -115,13 +124,14 @@ def main(argv=None) -> int:
     changed = f", task options {options}" if options else ""
     print(f"{path}: {args.episodes} layouts (seed {args.seed}){changed}, learn=False\n")
     print("| goal distance (m) | episodes that | steps | approach (m a step) | speed (m a step) | "
-          "heading: cos(motion, goal) | goal cells: sum / lit |")
-    print("|---|---|---|---|---|---|---|")
+          "heading: cos(motion, goal) | reversing | goal cells: sum / lit |")
+    print("|---|---|---|---|---|---|---|---|")
     for row in rows:
         lo, hi = row["band"]
         band = f"{lo:g}-{hi:g}" if np.isfinite(hi) else f">= {lo:g}"
         print(f"| {band} | {row['outcome']} | {row['steps']} | {row['approach']:+.3f} | "
-              f"{row['speed']:.3f} | {row['heading']:+.2f} | {row['goal_sum']:.2f} / "
+              f"{row['speed']:.3f} | {row['heading']:+.2f} | {row['reversing']:.2f} | "
+              f"{row['goal_sum']:.2f} / "
               f"{row['goal_cells']:.1f} |")
     return 0
 

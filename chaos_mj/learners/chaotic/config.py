@@ -164,6 +164,13 @@ class AgentConfig(ConfigFields):
     from the start the dynamics converge (docs/learning_history.md, "A target critic for the
     actor")."""
 
+    critic_target_starts_as_critic: bool = False
+    """If true (with critic_target_rate rho < 1), a new learner's target critic starts as a
+    copy of the drawn critic, read-out too (V_T = V at the start), not with a zero read-out.
+    Default false: V_T = 0 at the start. With the memory (critic_target_follows_goal and
+    actor_value_max), screened on four seeds: seed 7 still does not learn, and the flip still
+    traps seeds 1 and 4 (docs/learning_history.md, "A memory of what was achievable")."""
+
     critic_target_follows_goal: bool = False
     """If true, the target critic (critic_target_rate rho < 1) follows the critic only after a
     step whose reward is positive (a reached goal), not after every critic step: the target
@@ -212,8 +219,10 @@ class AgentConfig(ConfigFields):
             raise UserError("sensitivity_better_scale must be in [0, 1], got "
                             f"{self.sensitivity_better_scale}")
         if self.critic_target_rate == 1.0 and (self.critic_target_follows_goal
-                                                or self.actor_value_max):
-            raise UserError("critic_target_follows_goal and actor_value_max need "
+                                                or self.actor_value_max
+                                                or self.critic_target_starts_as_critic):
+            raise UserError("critic_target_follows_goal, actor_value_max and "
+                            "critic_target_starts_as_critic need "
                             "critic_target_rate < 1 (at 1 the target is the critic itself)")
         if not 0.0 <= self.refractory_decay < 1.0:
             raise UserError(f"refractory_decay must be in [0, 1), got {self.refractory_decay}")

@@ -99,11 +99,15 @@ class ChaoticActorCritic(RecurrentActorCritic):
     def _shape_initial_weights(self, arrays, rng) -> None:
         """The target critic starts with the critic's hidden layer and a zero read-out, V_T = 0
         (nothing drawn): the actor first learns on the rewards alone, TD^T = r, where the drawn
-        critic's values would be noise to it. W_out[k] = sqrt(rho) z_0 + sqrt(1 - rho) W_out[k]
+        critic's values would be noise to it; with critic_target_starts_as_critic, with the
+        critic's read-out too (V_T = V). W_out[k] = sqrt(rho) z_0 + sqrt(1 - rho) W_out[k]
         (rho = output_weight_correlation, z_0 ~ U[-w, w] drawn after every other weight;
         nothing is drawn at rho = 0)."""
         arrays["target_W_in"][...] = arrays["critic_W_in"]  # the read-out, target_w_out and
         arrays["target_b_in"][...] = arrays["critic_b_in"]  # target_b_out, stays 0
+        if self.config.critic_target_starts_as_critic:  # unless it starts as the critic
+            arrays["target_w_out"][...] = arrays["critic_w_out"]
+            arrays["target_b_out"][...] = arrays["critic_b_out"]
         rho, scale = self.config.output_weight_correlation, self.config.output_weight_scale
         if rho == 0.0:
             return
