@@ -50,7 +50,9 @@ class OmniVision:
         self.n_cells = n_cells
         self.rays_per_cell = rays_per_cell
         self.sensor_range = float(sensor_range)
-        # Rays find nothing beyond view_distance (a fog); a nearer hit reads as without it.
+        # Rays find nothing beyond view_distance (a fog; by default the range itself, which
+        # mj_multiRay's cutoff alone does not enforce for every geom); a nearer hit reads as
+        # without it.
         self.view_distance = (self.sensor_range if view_distance is None
                               else min(float(view_distance), self.sensor_range))
         self.n_rings = len(elevations_deg)

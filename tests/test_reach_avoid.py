@@ -349,6 +349,17 @@ def test_sensors_flipped_front_to_back_see_the_goal_ahead_behind():
         make_env(rotate_sensors=7.0)
 
 
+@pytest.mark.parametrize("cell_value", ["closeness", "coverage"])
+def test_nothing_beyond_the_sensor_range_is_seen(cell_value):
+    # mj_multiRay's cutoff does not cut every geom: the goal 8 m away came back as a hit with
+    # a 5 m range, and read 1 - 8 / 5 < 0 as closeness, before hits were checked against it.
+    env = make_env(sensor_range=5.0, goal_drive_floor=0.0, cell_value=cell_value)
+    for heading_deg in (0, 90, 200):
+        ts = start(env, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(3.0, 0.0))
+        assert not ts.observation["goal"].any()
+        assert ts.observation["obstacle"].min() >= 0 and ts.observation["obstacle"].any()
+
+
 def test_fog_hides_objects_beyond_its_distance_and_leaves_nearer_ones_as_they_were():
     # The goal (radius 1) is 8 m from the robot at (0, 0), its near surface 7 m; the obstacle
     # (radius 1.5) 4 m, its surface 2.5 m.
