@@ -351,8 +351,9 @@ def test_sensors_flipped_front_to_back_see_the_goal_ahead_behind():
 
 @pytest.mark.parametrize("cell_value", ["closeness", "coverage"])
 def test_nothing_beyond_the_sensor_range_is_seen(cell_value):
-    # mj_multiRay's cutoff does not cut every geom: the goal 8 m away came back as a hit with
-    # a 5 m range, and read 1 - 8 / 5 < 0 as closeness, before hits were checked against it.
+    # mj_multiRay's cutoff does not cut every geom: the goal's surface, 7 m away, came back as
+    # a hit with a 5 m range and read 1 - 7 / 5 < 0 as closeness, before hits were checked
+    # against the range.
     env = make_env(sensor_range=5.0, goal_drive_floor=0.0, cell_value=cell_value)
     for heading_deg in (0, 90, 200):
         ts = start(env, (0.0, 0.0), math.radians(heading_deg), obstacle_xy=(3.0, 0.0))

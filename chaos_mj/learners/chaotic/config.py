@@ -157,7 +157,8 @@ class AgentConfig(ConfigFields):
     own TD as before. Below 1 the actor keeps what the critic knew for about 1/rho learning
     steps after the critic has unlearnt it, e.g. when an environment change stops the
     rewards; 0 holds the target where it is. A new learner's target starts with a zero
-    read-out (V_T = 0: the actor first learns on the rewards alone); one loaded from a
+    read-out (V_T = 0: the actor first learns on the rewards alone; see
+    critic_target_starts_as_critic); one loaded from a
     checkpoint saved before this field starts as that checkpoint's critic. Default 1: the
     target is the critic, and the actor learns on the critic's own TD (the paper's). Screened
     at 5e-6 at the change it frees neither of the two trapped policies tried, and at 2e-6
