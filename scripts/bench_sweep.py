@@ -16,7 +16,9 @@ in this one run because the machine is shared and noisy:
 It also checks that the four sweeps wrote byte-identical metrics.csv files. Per phase it
 prints what separates the runner from the machine: the mean time of one run (from the runs'
 timing.json; it grows when the cores are shared with other work), how busy the workers were
-(run time / (workers x wall): the runner's own overhead and idle tails), and how busy the
+(run time / (workers x wall): the runner's own overhead and idle tails), the least wall time
+those runs allow when each worker takes the next seed as it comes free (runs of unequal
+length leave an idle tail that no runner taking seeds in order avoids), and how busy the
 machine's cores were (everyone's work: a 1-worker phase on a quiet 2-core machine reads
 about 50 %).
 """
@@ -71,9 +73,20 @@ def timed(command: list[str]) -> tuple[float, float | None]:
 
 
 def run_seconds(out: Path) -> list[float]:
-    """Each run's own training time (its timing.json), to tell a slow runner from slow runs."""
-    return [json.loads(p.read_text())["sessions"][-1]["wall_seconds"]
-            for p in sorted(out.glob("runs/*/seed*/timing.json"))]
+    """Each run's own training time (its timing.json), in seed order, to tell a slow runner
+    from slow runs."""
+    paths = sorted(out.glob("runs/*/seed*/timing.json"),
+                   key=lambda p: int(p.parent.name.removeprefix("seed")))
+    return [json.loads(p.read_text())["sessions"][-1]["wall_seconds"] for p in paths]
+
+
+def in_order_bound(runs: list[float], workers: int) -> float:
+    """Wall seconds of `runs` (in seed order) when each of `workers` takes the next run as it
+    comes free and nothing else costs time: what a runner taking seeds in order can reach."""
+    free = [0.0] * workers
+    for seconds in runs:
+        free[free.index(min(free))] += seconds
+    return max(free)
 
 
 def metrics_of(out: Path) -> dict[str, bytes]:
@@ -107,7 +120,7 @@ def main() -> None:
     print(f"{args.seeds} seeds x {args.episodes} episodes; {os.cpu_count()} cores, load "
           f"average {os.getloadavg()[0]:.1f} at the start; sweeps in {work}")
     phases = [("local", 1), ("local", 2), ("ray", 1), ("ray", 2)]
-    walls, outs = {}, {}
+    walls, outs, bounds = {}, {}, {}
     for repeat in range(args.repeats):
         # Alternate the order, so slow spells of a shared machine fall on different phases.
         for backend, workers in phases if repeat % 2 == 0 else phases[::-1]:
@@ -116,8 +129,12 @@ def main() -> None:
             wall, busy = timed(sweep_command(args, out, backend, workers))
             walls[backend, workers] = min(wall, walls.get((backend, workers), wall))
             runs = run_seconds(out)
+            bound = in_order_bound(runs, workers)
+            if wall <= walls[backend, workers]:  # the bound of the phase whose time is kept
+                bounds[backend, workers] = bound
             print(f"  {backend:5s} x {workers} worker(s): {wall:7.1f} s; runs "
-                  f"{sum(runs) / len(runs):5.1f} s each, workers busy "
+                  f"{sum(runs) / len(runs):5.1f} s each ({min(runs):.1f}-{max(runs):.1f}), "
+                  f"in seed order at least {bound:.1f} s; workers busy "
                   f"{_percent(sum(runs) / (workers * wall))}; machine busy {_percent(busy)} "
                   f"of {os.cpu_count()} cores", flush=True)
     rerun, _ = timed(sweep_command(args, outs["local", 2], "local", 2))
@@ -128,8 +145,10 @@ def main() -> None:
     print("results:")
     for backend in ("local", "ray"):
         speedup = walls[backend, 1] / walls[backend, 2]
+        allowed = bounds[backend, 1] / bounds[backend, 2]
         print(f"  {backend} speed-up, 2 vs 1 worker: {speedup:.2f}x (target >= "
-              f"{TARGET_SPEEDUP}x): {verdict(speedup >= TARGET_SPEEDUP)}")
+              f"{TARGET_SPEEDUP}x): {verdict(speedup >= TARGET_SPEEDUP)}; these runs in seed "
+              f"order allow {allowed:.2f}x")
     overhead = walls["ray", 2] / walls["local", 2] - 1
     print(f"  Ray overhead over local, 2 workers: {overhead * 100:+.1f} % (target <= "
           f"{TARGET_RAY_OVERHEAD * 100:.0f} %): {verdict(overhead <= TARGET_RAY_OVERHEAD)}")
