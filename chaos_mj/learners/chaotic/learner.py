@@ -103,11 +103,12 @@ class ChaoticActorCritic(RecurrentActorCritic):
         critic's read-out too (V_T = V). W_out[k] = sqrt(rho) z_0 + sqrt(1 - rho) W_out[k]
         (rho = output_weight_correlation, z_0 ~ U[-w, w] drawn after every other weight;
         nothing is drawn at rho = 0)."""
-        arrays["target_W_in"][...] = arrays["critic_W_in"]  # the read-out, target_w_out and
-        arrays["target_b_in"][...] = arrays["critic_b_in"]  # target_b_out, stays 0
-        if self.config.critic_target_starts_as_critic:  # unless it starts as the critic
-            arrays["target_w_out"][...] = arrays["critic_w_out"]
-            arrays["target_b_out"][...] = arrays["critic_b_out"]
+        # The hidden layer always; the read-out only if the target starts as the critic (else
+        # target_w_out and target_b_out stay 0).
+        copied = (TARGET_OF if self.config.critic_target_starts_as_critic
+                  else {key: TARGET_OF[key] for key in ("target_W_in", "target_b_in")})
+        for target, critic in copied.items():
+            arrays[target][...] = arrays[critic]
         rho, scale = self.config.output_weight_correlation, self.config.output_weight_scale
         if rho == 0.0:
             return
