@@ -14,7 +14,10 @@ time limit (discount 1) to ``truncated=True``. ``reset(seed=s)`` replaces the ta
 episode layouts and, under the same actions, the same observations. ``info`` carries shimmy's
 ``timestep.discount`` / ``timestep.step_type`` plus ``step_facts``: the task's episode facts
 on this step (`chaos_mj.tasks.base`; reach_avoid: ``reached``, and ``contact_steps``, true
-when the robot touches the obstacle on this step).
+when the robot touches the obstacle on this step). On the step that ends an episode (terminated
+or truncated) ``info["is_success"]`` is the task's success fact over the episode, as the
+training loop counts it (Stable-Baselines3's convention, read by its ``EvalCallback``); a task
+without a success fact adds none.
 
 The observation is one Box, the task's ``flat_observation`` (its spec order); the action
 space is the task's action spec (reach_avoid: Box(-0.5, 0.5, (2,)), left and right wheel).
@@ -30,6 +33,7 @@ from dm_control.mujoco import wrapper as mj_wrapper
 from shimmy import DmControlCompatibilityV0
 
 from chaos_mj import tasks
+from chaos_mj.tasks.base import success_fact
 
 ENV_ID = tasks.GYM_ENV_ID  # registered on `import chaos_mj.tasks`
 RENDER_MODES = ["rgb_array"]
@@ -62,20 +66,31 @@ class FlatObservation(gymnasium.ObservationWrapper):
 
 
 class FactsInfo(gymnasium.Wrapper):
-    """Adds ``info["step_facts"]``: {fact column: value on this step} of the task."""
+    """Adds ``info["step_facts"]``: {fact column: value on this step} of the task, and at an
+    episode's end ``info["is_success"]``: its success fact (a counted one: held on any step)."""
 
     def __init__(self, env: gymnasium.Env):
         super().__init__(env)
         self._task = _task(env)
         self._columns = [fact.column for fact in self._task.EPISODE_FACTS]
+        self._success = success_fact(self._task.EPISODE_FACTS)
+        self._succeeded = False
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
+        self._succeeded = False
         return obs, self._with_facts(info)
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return obs, float(reward), terminated, truncated, self._with_facts(info)
+        info = self._with_facts(info)
+        if self._success is not None:
+            held = info["step_facts"][self._success.column]
+            # As the episode loop counts it: a counted fact on any step, the others at the end.
+            self._succeeded = (self._succeeded or held) if self._success.counted else held
+            if terminated or truncated:
+                info["is_success"] = self._succeeded
+        return obs, float(reward), terminated, truncated, info
 
     def _with_facts(self, info: dict[str, Any]) -> dict[str, Any]:
         info = dict(info)

@@ -88,7 +88,7 @@ def test_learner_fields_reach_their_learner_alone(tmp_path):
 def test_metrics_helpers():
     compare = compare_module
     np.testing.assert_allclose(compare.running_mean([1, 2, 3, 4], window=2), [1, 1.5, 2.5, 3.5])
-    episodes = [{"reached": i >= 20, "env_steps": 10 * (i + 1), "steps": 10} for i in range(200)]
+    episodes = [{compare.SUCCESS: i >= 20, "env_steps": 10 * (i + 1), "steps": 10} for i in range(200)]
     # The window of episodes 11..110 is the first with >= 90 successes: episode 110.
     assert compare.steps_to_success(episodes) == 1100
     assert compare.steps_to_success(episodes[:99]) is None

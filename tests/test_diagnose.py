@@ -53,9 +53,9 @@ def test_the_table_has_a_row_per_checkpoint_and_bad_input_is_one_line(tmp_path):
     whole = (np.mean([m["reached"] for m in metrics]), np.mean([m["steps"] for m in metrics]))
     assert rows[1].split("|")[-2].strip() == f"{whole[0]:.2f} / {whole[1]:.0f}"
     window = diagnose_module.training_window  # episodes 2 and 3 round checkpoint 2
-    assert window(metrics, 2, half=1) == (np.mean([m["reached"] for m in metrics[1:3]]),
+    assert window(metrics, "reached", 2, half=1) == (np.mean([m["reached"] for m in metrics[1:3]]),
                                           np.mean([m["steps"] for m in metrics[1:3]]))
-    assert window(metrics, 9, half=1) is None
+    assert window(metrics, "reached", 9, half=1) is None
     result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path / "missing")],
                             capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert result.returncode == 2

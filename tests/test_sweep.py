@@ -117,13 +117,13 @@ def rows_from(reached, steps=None):
 
 
 def test_episodes_to_success_is_the_first_full_window_at_the_target():
-    assert sweeps.episodes_to_success(rows_from([1] * 99)) is None  # no full window yet
-    assert sweeps.episodes_to_success(rows_from([1] * 100)) == (100, 1000)
+    assert sweeps.episodes_to_success(rows_from([1] * 99), "reached") is None  # no full window yet
+    assert sweeps.episodes_to_success(rows_from([1] * 100), "reached") == (100, 1000)
     # 89 of the first 100, then successes: the window holds 90 of 100 at episode 101.
     reached = [0] * 11 + [1] * 89 + [1] * 20
-    hit = sweeps.episodes_to_success(rows_from(reached))
+    hit = sweeps.episodes_to_success(rows_from(reached), "reached")
     assert hit.episode == 101 and hit.env_steps == 11 * 50 + 90 * 10
-    assert sweeps.episodes_to_success(rows_from([1, 0] * 100)) is None
+    assert sweeps.episodes_to_success(rows_from([1, 0] * 100), "reached") is None
 
 
 def test_bootstrap_is_deterministic_and_degenerate_for_one_seed():
@@ -139,7 +139,13 @@ def test_bootstrap_is_deterministic_and_degenerate_for_one_seed():
 
 
 def write_metrics(run_dir, rows):
+    """metrics.csv, and a config.json that records the task's episode facts (as a real run's
+    does: the success column is read from it)."""
+    from chaos_mj.tasks.reach_avoid import ReachAvoid
+
     run_dir.mkdir(parents=True)
+    (run_dir / "config.json").write_text(json.dumps(
+        {"run": {}, "episode_facts": [list(fact) for fact in ReachAvoid.EPISODE_FACTS]}))
     lines = [",".join(COLUMNS)] + [
         f"{r['episode']},{r['steps']},{int(r['reached'])},0,0.0,0.1,0.1,0.1,{r['env_steps']}"
         for r in rows]
@@ -428,7 +434,7 @@ def synthetic_run(run_dir, reached, wall=1.5):
     """A run directory of made-up metrics (and a timing.json) with a known 0.9 crossing."""
     write_metrics(run_dir, rows_from(reached))
     (run_dir / "timing.json").write_text(json.dumps({"sessions": [{"wall_seconds": wall}]}))
-    return sweeps.episodes_to_success(read_metrics_of(run_dir))
+    return sweeps.episodes_to_success(read_metrics_of(run_dir), "reached")
 
 
 def read_metrics_of(run_dir):

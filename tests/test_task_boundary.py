@@ -15,6 +15,7 @@ from chaos_mj.training import checkpoints
 
 TOY = f"{Path(__file__).with_name('toy_goal_only.py')}:goal_only"
 SHORT = "time_limit_steps=30"
+ARRIVE = f"{Path(__file__).with_name('toy_goal_only.py')}:arrive"  # success: "arrived", step 3
 
 
 @pytest.fixture(scope="module")
@@ -82,6 +83,55 @@ def test_bad_task_names_are_one_line(capsys, name, message):
     assert main(["look", "--task", name]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+@pytest.fixture(scope="module")
+def arrive_sweep(tmp_path_factory):
+    """A sweep of the renamed-facts task: every episode succeeds (arrives at step 3 of 30)
+    in one configuration, none (time limit 2) in the other."""
+    out = tmp_path_factory.mktemp("arrive") / "sweep"
+    assert main(["sweep", "--quiet", "--task", ARRIVE, "--task-option", "time_limit_steps=2,30",
+                 "--seeds", "0", "--episodes", "3", "--checkpoint-every", "3", "--workers", "1",
+                 "--out", str(out)]) == 0
+    return out
+
+
+def test_a_sweep_reads_success_from_the_task_s_own_fact(arrive_sweep):
+    """The sweep's numbers come from the task's success fact, whatever its column is called
+    (before: every run of such a task failed with KeyError 'reached')."""
+    import csv
+
+    runs = {row["label"]: row for row in csv.DictReader(open(arrive_sweep / "runs.csv"))}
+    assert {row["status"] for row in runs.values()} == {"trained"}
+    by_limit = {label.split("time_limit_steps=")[1].split()[0]: row for label, row in runs.items()}
+    assert float(by_limit["30"]["success"]) == 1.0 and float(by_limit["2"]["success"]) == 0.0
+    assert by_limit["30"]["episodes_to_0.9"] == ""  # 3 episodes: no full 100-episode window
+    header = next(iter((arrive_sweep / "runs").glob("*/seed0/metrics.csv"))).read_text()
+    assert header.startswith("episode,steps,arrived,bumps,")
+
+
+def test_learning_check_reads_success_from_the_task_s_own_fact(arrive_sweep):
+    from chaos_mj.experiments.learning_check import check_run, run_dirs
+
+    rows = {Path(r["run"]).parent.name: r for r in
+            (check_run((str(d), 2, 0, None)) for d in run_dirs(arrive_sweep))}
+    successes = sorted((r["last_success"], r["frozen"]) for r in rows.values())
+    assert successes == [(0.0, 0.0), (1.0, 1.0)]
+
+
+def test_gymnasium_info_reports_the_episode_s_success():
+    """info["is_success"] on the step that ends an episode: the task's success fact."""
+    for limit, success, ends in ((5, True, "terminated"), (2, False, "truncated")):
+        env = gymnasium.make(tasks.GYM_ENV_ID, task=ARRIVE, time_limit_steps=limit)
+        env.reset(seed=0)
+        for _ in range(5):
+            _, _, terminated, truncated, info = env.step(np.zeros(2))
+            if terminated or truncated:
+                break
+            assert "is_success" not in info
+        assert (terminated if ends == "terminated" else truncated)
+        assert info["is_success"] is success and info["step_facts"]["arrived"] is success
+        env.close()
 
 
 def test_learners_never_name_a_task_constant():

@@ -23,7 +23,8 @@ training sessions, from timing.json; PPO: the whole job).
 
 PPO is Stable-Baselines3's PPO("MlpPolicy") with its default hyper-parameters on the
 Gymnasium environment (tasks.gym_env), actions rescaled to [-1, 1] as SB3 recommends;
-"reached" is an episode that terminated (not truncated). Needs `pip install torch` (the CPU
+an episode's success is the task's success fact at its end (reach_avoid: the goal reached),
+read from the environment's ``step_facts``. Needs `pip install torch` (the CPU
 build) and `pip install "chaos-mj[baselines]"`.
 """
 
@@ -54,6 +55,10 @@ from chaos_mj.experiments.sweep.stats import (  # the sweep's definitions, share
 )
 
 AGENTS = ("chaotic", "noise", "ppo")
+SUCCESS = "success"
+"""A run's episodes' column of the task's success fact (compare's own name for it)."""
+EPISODE_COLUMNS = ("episode", "steps", SUCCESS, "env_steps")
+"""The columns of every run's ``episodes.csv`` and of `RunLog.episodes`."""
 COLORS = {"chaotic": "tab:red", "noise": "tab:blue", "ppo": "tab:green"}
 LABELS = {"chaotic": "chaotic (ChNN, causality traces)", "noise": "noise actor-critic (Fig. 4a)",
           "ppo": "PPO (Stable-Baselines3)"}
@@ -81,7 +86,7 @@ class Job:
 
 @dataclasses.dataclass
 class RunLog:
-    """What a run did: per-episode rows (episode, steps, reached, env_steps) and wall time."""
+    """What a run did: per-episode rows (`EPISODE_COLUMNS`) and wall time."""
 
     job: Job
     episodes: list[dict]
@@ -126,10 +131,13 @@ def actor_critic_log(job: Job) -> RunLog:
     its training wall time (all its sessions, from timing.json)."""
     import json
 
-    from chaos_mj.training import read_metrics
+    from chaos_mj.training.run_dir import RunDirectory
 
-    rows = [{key: row[key] for key in ("episode", "steps", "reached", "env_steps")}
-            for row in read_metrics(job.run_dir)]
+    run = RunDirectory(job.run_dir)
+    success = run.success_column()  # the task's success fact, as the run recorded it
+    rows = [{"episode": row["episode"], "steps": row["steps"],
+             SUCCESS: bool(success is not None and row[success]), "env_steps": row["env_steps"]}
+            for row in run.read_metrics()]
     episodes = [row for row in rows if row["env_steps"] <= job.env_steps]
     write_episodes(job.run_dir / "episodes.csv", episodes)
     sessions = json.loads((job.run_dir / "timing.json").read_text())["sessions"]
@@ -158,22 +166,24 @@ def run_ppo(job: Job) -> list[dict]:
     model = PPO("MlpPolicy", env, verbose=0, device="cpu")
     model.learn(total_timesteps=job.env_steps)
     lengths = env.get_episode_lengths()
-    return [{"episode": i + 1, "steps": steps, "reached": reached, "env_steps": total}
-            for i, (steps, reached, total) in enumerate(
-                zip(lengths, log.reached, np.cumsum(lengths).tolist()))]
+    return [{"episode": i + 1, "steps": steps, SUCCESS: success, "env_steps": total}
+            for i, (steps, success, total) in enumerate(
+                zip(lengths, log.successes, np.cumsum(lengths).tolist()))]
 
 
 class EpisodeEnds(gymnasium.Wrapper):
-    """Records, for every finished episode, whether it reached the goal (terminated)."""
+    """Records, for every finished episode, the task's success fact at its end (a variant
+    also terminates when its robot tips over, so termination alone is not success): the
+    environment's ``info["is_success"]`` (`chaos_mj.tasks.gym_env`)."""
 
     def __init__(self, env: gymnasium.Env):
         super().__init__(env)
-        self.reached: list[bool] = []
+        self.successes: list[bool] = []
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if terminated or truncated:  # a variant also terminates when its robot tips over
-            self.reached.append(bool(info.get("step_facts", {}).get("reached", terminated)))
+        if terminated or truncated:
+            self.successes.append(bool(info.get("is_success", False)))
         return obs, reward, terminated, truncated, info
 
 
@@ -192,9 +202,9 @@ def run_job(job: Job) -> RunLog:
 
 def write_episodes(path: Path, episodes: list[dict]) -> None:
     with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=["episode", "steps", "reached", "env_steps"])
+        writer = csv.DictWriter(f, fieldnames=EPISODE_COLUMNS)
         writer.writeheader()
-        writer.writerows({**row, "reached": int(row["reached"])} for row in episodes)
+        writer.writerows({**row, SUCCESS: int(row[SUCCESS])} for row in episodes)
 
 
 def run_all(jobs: list[Job], workers: int) -> list[RunLog]:
@@ -231,12 +241,13 @@ running_mean = trailing_mean
 def steps_to_success(episodes: list[dict]) -> int | None:
     """Env steps at the first episode whose last-100 success rate is >= 0.9 (None: never):
     `episodes_to_success`'s env steps (rows without an episode number count from 1)."""
-    milestone = episodes_to_success([{"episode": i + 1, **row} for i, row in enumerate(episodes)])
+    milestone = episodes_to_success([{"episode": i + 1, **row} for i, row in enumerate(episodes)],
+                                    SUCCESS)
     return None if milestone is None else milestone.env_steps
 
 
 def summarize_run(log: RunLog) -> dict:
-    success, steps = final_stats(log.episodes)
+    success, steps = final_stats(log.episodes, SUCCESS)
     return {
         "agent": log.job.agent, "seed": log.job.seed, "episodes": len(log.episodes),
         "env_steps": log.episodes[-1]["env_steps"] if log.episodes else 0,

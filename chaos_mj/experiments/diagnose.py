@@ -44,8 +44,10 @@ import numpy as np
 
 from chaos_mj.training import checkpoints as checkpoint
 from chaos_mj.errors import UserError
-from chaos_mj.training import load_agent, make_env, read_metrics
+from chaos_mj.experiments.sweep.stats import success_flags
+from chaos_mj.training import load_agent, make_env
 from chaos_mj.training.episode import run_episode
+from chaos_mj.training.run_dir import RunDirectory
 
 PINNED_SPEED = 0.125  # a robot at a wall moving slower than this fraction of TOP_SPEED
 
@@ -125,13 +127,15 @@ def diagnose(checkpoint_path: Path, episodes: int, seed: int) -> dict:
     }
 
 
-def training_window(metrics: list[dict], episode: int, half: int = 50):
+def training_window(metrics: list[dict], success_column: str | None, episode: int,
+                    half: int = 50):
     """(success rate, mean steps) of the metrics rows for episodes episode-half+1 to
-    episode+half (episode numbers start at 1), or None if the run has none of them."""
+    episode+half (episode numbers start at 1), or None if the run has none of them;
+    ``success_column`` is the column of the task's success fact."""
     rows = [m for m in metrics if episode - half < m["episode"] <= episode + half]
     if not rows:
         return None
-    return (float(np.mean([m["reached"] for m in rows])),
+    return (float(np.mean(success_flags(rows, success_column))),
             float(np.mean([m["steps"] for m in rows])))
 
 
@@ -148,7 +152,8 @@ def main() -> None:
     if not saved:
         parser.error(f"no checkpoints in {args.run_dir / 'checkpoints'}")
     try:
-        metrics = read_metrics(args.run_dir)
+        run = RunDirectory(args.run_dir)
+        metrics, success_column = run.read_metrics(), run.success_column()
     except UserError as exc:
         parser.exit(2, f"diagnose_run.py: error: {exc}\n")
     print(f"{args.run_dir}: {args.episodes} layouts per checkpoint (seed {args.seed}), learn=False")
@@ -176,7 +181,7 @@ def main() -> None:
                  or "n/a",
                  f"{r['output_change']:.3f}",
                  " / ".join(f"{b:+.3f}" for b in r["output_biases"])]
-        window = training_window(metrics, episode)
+        window = training_window(metrics, success_column, episode)
         cells.append("n/a" if window is None else f"{window[0]:.2f} / {window[1]:.0f}")
         print("| " + " | ".join(cells) + " |")
 

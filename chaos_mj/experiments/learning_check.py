@@ -47,19 +47,21 @@ def check_run(job: tuple[str, int, int, int | None]) -> dict:
     from chaos_mj.analysis.frozen import frozen_score
     from chaos_mj.experiments.sweep.stats import episodes_to_success, final_stats
     from chaos_mj.training import checkpoints, load_agent, make_env, read_metrics, read_run_config
+    from chaos_mj.training.run_dir import RunDirectory
 
     run_dir, layouts, lyapunov_every, cut = Path(job[0]), job[1], job[2], job[3]
     config = read_run_config(run_dir)
     episodes = config.episodes if cut is None else min(cut, config.episodes)
     rows = read_metrics(run_dir)[:episodes]
+    success = RunDirectory(run_dir).success_column()  # the task's success fact
     saved = [e for e in checkpoints.episodes_saved(run_dir / "checkpoints") if e <= episodes]
     if not saved or saved[-1] != len(rows):
         raise UserError(f"{run_dir} has no checkpoint at episode {len(rows)}: pick --episodes "
                         "at one of its checkpoints (a finished run's length, or a multiple of "
                         "its checkpoint_every)")
     last = checkpoints.path_of(run_dir / "checkpoints", saved[-1])
-    milestone = episodes_to_success(rows)
-    last_success, last_steps = final_stats(rows, LAST)
+    milestone = episodes_to_success(rows, success)
+    last_success, last_steps = final_stats(rows, success, LAST)
     row = {"run": str(run_dir), "seed": config.seed, "episodes": len(rows),
            "agent_options": config.agent_options, "task_options": config.task_options,
            "to_0.9": milestone.episode if milestone else None,

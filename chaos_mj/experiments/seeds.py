@@ -27,8 +27,14 @@ import numpy as np
 
 from chaos_mj.errors import UserError
 from chaos_mj.experiments.sweep import Job, run_sweep
-from chaos_mj.experiments.sweep.stats import WINDOW, episodes_to_success, final_stats
-from chaos_mj.training import RunConfig, default_run_dir, read_metrics
+from chaos_mj.experiments.sweep.stats import (
+    WINDOW,
+    episodes_to_success,
+    final_stats,
+    success_flags,
+)
+from chaos_mj.training import RunConfig, default_run_dir
+from chaos_mj.training.run_dir import RunDirectory
 from chaos_mj.training.config import parse_assignments
 
 STEPS_TARGET = 250
@@ -53,14 +59,16 @@ def seed_row(job: Job, outcome, window: int | None) -> dict:
     """The table's numbers of one seed (its first `episodes` rows), or its error."""
     if not outcome.ok:
         return {"seed": job.config.seed, "error": outcome.reason or outcome.status}
-    rows = read_metrics(job.run_dir)[:job.config.episodes]
-    reached = np.array([bool(r["reached"]) for r in rows], dtype=float)
+    run = RunDirectory(job.run_dir)
+    rows = run.read_metrics()[:job.config.episodes]
+    column = run.success_column()  # the task's success fact
+    reached = np.array(success_flags(rows, column), dtype=float)
     steps = np.array([r["steps"] for r in rows], dtype=float)
-    success, mean_steps = final_stats(rows)
+    success, mean_steps = final_stats(rows, column)
     best = (np.convolve(reached, np.ones(WINDOW) / WINDOW, mode="valid").max()
             if len(reached) >= WINDOW else reached.mean())
     sessions = json.loads((Path(job.run_dir) / "timing.json").read_text())["sessions"]
-    row = {"seed": job.config.seed, "error": None, "first": episodes_to_success(rows),
+    row = {"seed": job.config.seed, "error": None, "first": episodes_to_success(rows, column),
            "best": float(best), "success": success, "steps": mean_steps,
            "wall": sum(s["wall_seconds"] for s in sessions)}
     if window:

@@ -74,12 +74,13 @@ def _frozen_success(path: Path, layouts: int) -> float:
     env = tasks.load(loaded.task_name, seed=FRESH_LAYOUT_SEED, **loaded.task_options)
     wins = 0
     for _ in range(layouts):
-        wins += bool(run_episode(env, loaded.agent, learn=False).facts["reached"])
+        wins += bool(run_episode(env, loaded.agent, learn=False).success)
     return wins / layouts
 
 
 def report(layouts: int) -> str:
-    from chaos_mj.training import read_metrics
+    from chaos_mj.experiments.sweep.stats import success_flags
+    from chaos_mj.training.run_dir import RunDirectory
     from chaos_mj.viz.plots import Series, learning_curves
 
     lines = ["| variant | seed | episodes | success (last 500) | mean steps (last 500) | "
@@ -91,9 +92,10 @@ def report(layouts: int) -> str:
             path = run_dir(variant, seed)
             if not (path / "metrics.csv").is_file():
                 continue
-            metrics = read_metrics(path)
+            run = RunDirectory(path)
+            metrics, column = run.read_metrics(), run.success_column()
             last = metrics[-LAST:]
-            success = np.mean([r["reached"] for r in last])
+            success = np.mean(success_flags(last, column))
             steps = np.mean([r["steps"] for r in last])
             tipped = np.mean([r.get("tipped", 0) for r in last])
             contact = np.mean([r["contact_steps"] for r in last])
@@ -111,11 +113,12 @@ def report(layouts: int) -> str:
             path = run_dir(variant, seed)
             if not (path / "metrics.csv").is_file():
                 continue
-            metrics = read_metrics(path)
+            run = RunDirectory(path)
+            metrics, column = run.read_metrics(), run.success_column()
             cells = []
             for b in range(0, 3000, 500):
                 block = metrics[b:b + 500]
-                cells.append(f"{np.mean([r['reached'] for r in block]):.2f} "
+                cells.append(f"{np.mean(success_flags(block, column)):.2f} "
                              f"({np.mean([r['steps'] for r in block]):.0f})" if block else "-")
             lines.append(f"| {variant} | {seed} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"

@@ -30,7 +30,7 @@ import numpy as np
 from chaos_mj.analysis.closed_loop import read_lyapunov
 from chaos_mj.analysis.over_seeds import OverSeeds, over_seeds
 from chaos_mj.experiments.sweep.stats import episodes_to_success
-from chaos_mj.training import read_metrics
+from chaos_mj.training.run_dir import RunDirectory
 
 TRAJECTORIES_JSON = "trajectories.json"
 FROZEN_JSON = "frozen.json"
@@ -50,6 +50,8 @@ class Phase:
 
     metrics: list[dict]
     lyapunov: list[dict]
+    success_column: str | None = None
+    """The metrics column of the task's success fact (`RunDirectory.success_column()`)."""
 
     def window(self) -> int:
         return max(1, min(100, len(self.metrics) // 3))
@@ -101,7 +103,7 @@ class Phase:
         """(episodes to a 100-episode success of 0.9, reached?) by
         `sweep.stats.episodes_to_success`; a phase that never gets there gives its length + 1
         (a lower bound)."""
-        milestone = episodes_to_success(self.metrics)
+        milestone = episodes_to_success(self.metrics, self.success_column)
         return ((milestone.episode, True) if milestone is not None
                 else (len(self.metrics) + 1, False))
 
@@ -127,7 +129,8 @@ def read_seed(seed: int, seed_dir: Path) -> SeedEvidence:
     def phase(name):
         run_dir = seed_dir / name
         lyapunov = read_lyapunov(run_dir) if (run_dir / "lyapunov.csv").exists() else []
-        return Phase(read_metrics(run_dir), lyapunov)
+        run = RunDirectory(run_dir)
+        return Phase(run.read_metrics(), lyapunov, run.success_column())
 
     trajectories = json.loads((seed_dir / TRAJECTORIES_JSON).read_text())
     frozen = json.loads((seed_dir / FROZEN_JSON).read_text())
@@ -226,14 +229,13 @@ CLAIMS = (
 )
 
 
-def evaluate(evidence: list[SeedEvidence], figures: dict[str, str],
-             success_column: str = "reached") -> list[Claim]:
+def evaluate(evidence: list[SeedEvidence], figures: dict[str, str]) -> list[Claim]:
     """Apply every claim's test to every seed."""
     claims = [Claim(key, paper, test, statistic, sense, threshold, figures[figure])
               for key, paper, test, statistic, sense, threshold, figure in CLAIMS]
     by_key = {c.key: c for c in claims}
     for e in evidence:
-        for key, (ok, value, text) in _seed_results(e, success_column).items():
+        for key, (ok, value, text) in _seed_results(e).items():
             by_key[key].results.append((e.seed, bool(ok), text))
             by_key[key].values.append(float(value))
     return claims
@@ -243,17 +245,19 @@ def _ratio(after: float, before: float) -> float:
     return after / before if before > 0 else math.nan
 
 
-def _seed_results(e: SeedEvidence, success_column: str) -> dict[str, tuple[bool, float, str]]:
+def _seed_results(e: SeedEvidence) -> dict[str, tuple[bool, float, str]]:
     """{claim key: (held on this seed, its d, the numbers)}."""
     learn, change, fresh, trajs = e.learn, e.change, e.fresh, e.trajectories
-    wl, wc = learn.window(), change.window()
+    wl = learn.window()
     out = {}
 
     steps0, steps1 = learn.first("steps"), learn.last("steps")
-    success0, success1 = learn.first(success_column), learn.last(success_column)
+    success = learn.success_column
+    success_text = (f"; success {learn.first(success):.2f} -> {learn.last(success):.2f}"
+                    if success is not None else "")
     r = _ratio(steps1, steps0)
-    out["steps"] = (r < DECREASE, r, f"steps {steps0:.0f} -> {steps1:.0f} (first/last {wl}); "
-                                     f"success {success0:.2f} -> {success1:.2f}")
+    out["steps"] = (r < DECREASE, r, f"steps {steps0:.0f} -> {steps1:.0f} (first/last {wl})"
+                                     + success_text)
 
     before, after = trajs["before"], trajs["after"]
     ok = (after["reached"] >= 6 and after["mean_steps"] < 0.5 * before["mean_steps"]

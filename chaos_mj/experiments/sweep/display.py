@@ -61,5 +61,6 @@ def _outcome_line(job: Job, outcome: Outcome) -> str:
         return f"FAILED {name}: {outcome.reason}"
     if outcome.status == "interrupted":
         return f"interrupted {name} at episode {outcome.episodes}"
+    success = "-" if outcome.success is None else f"{outcome.success:.2f}"  # no success fact
     return (f"{outcome.status} {name}: {outcome.episodes} episodes, last {WINDOW}: success "
-            f"{outcome.success:.2f}, steps {outcome.steps:.0f}; {outcome.wall_seconds:.0f} s")
+            f"{success}, steps {outcome.steps:.0f}; {outcome.wall_seconds:.0f} s")

@@ -17,7 +17,6 @@ from chaos_mj.experiments.sweep.stats import final_stats
 from chaos_mj.training import (
     RunConfig,
     checkpoints,
-    read_metrics,
     read_run_config,
     start_from,
     train,
@@ -258,8 +257,9 @@ def complete_rows(path: Path) -> int:
 
 
 def _finished_outcome(config: RunConfig, run_dir: Path, status: str, wall: float) -> Outcome:
-    rows = read_metrics(run_dir)
-    success, steps = final_stats(rows[:config.episodes])
+    run = RunDirectory(run_dir)
+    rows = run.read_metrics()
+    success, steps = final_stats(rows[:config.episodes], run.success_column())
     return Outcome(str(run_dir), status, len(rows), success, steps, wall)
 
 

@@ -32,15 +32,25 @@ def trailing_mean(values, window: int = WINDOW) -> np.ndarray:
     return (sums[ends] - sums[starts]) / (ends - starts)
 
 
-def episodes_to_success(rows: list[dict], target: float = SUCCESS_TARGET,
+def success_flags(rows: list[dict], success_column: str | None) -> list[bool]:
+    """Whether each metrics row's episode succeeded: its ``success_column``, the column of
+    the task's success fact (`RunDirectory.success_column()`; the task names it, nothing
+    here does). None, a task without a success fact: no episode succeeds."""
+    if success_column is None:
+        return [False] * len(rows)
+    return [bool(r[success_column]) for r in rows]
+
+
+def episodes_to_success(rows: list[dict], success_column: str | None,
+                        target: float = SUCCESS_TARGET,
                         window: int = WINDOW) -> Milestone | None:
     """The first episode whose trailing-``window`` success rate is >= ``target`` (a full
     window: never before episode ``window``), with the env steps done by then; None if
-    never. ``rows`` are metrics rows (``reached``, ``env_steps``) in episode order."""
-    if len(rows) < window:
+    never. ``rows`` are metrics rows (``success_column``, ``env_steps``) in episode order."""
+    if len(rows) < window or success_column is None:
         return None
     # Integer counts, so 90 of 100 compares as exactly 0.9.
-    hits = np.cumsum([bool(r["reached"]) for r in rows])
+    hits = np.cumsum(success_flags(rows, success_column))
     in_window = hits[window - 1:] - np.concatenate(([0], hits[:-window]))
     reached = np.flatnonzero(in_window / window >= target)
     if not reached.size:
@@ -49,13 +59,16 @@ def episodes_to_success(rows: list[dict], target: float = SUCCESS_TARGET,
     return Milestone(int(row["episode"]), int(row["env_steps"]))
 
 
-def final_stats(rows: list[dict], window: int = WINDOW) -> tuple[float | None, float | None]:
-    """(success rate, mean steps) over the last ``window`` rows; (None, None) if none."""
+def final_stats(rows: list[dict], success_column: str | None,
+                window: int = WINDOW) -> tuple[float | None, float | None]:
+    """(success rate, mean steps) over the last ``window`` rows; (None, None) if none, and a
+    success of None for a task without a success fact (``success_column`` None)."""
     recent = rows[-window:]
     if not recent:
         return None, None
-    return (float(np.mean([bool(r["reached"]) for r in recent])),
-            float(np.mean([r["steps"] for r in recent])))
+    success = (float(np.mean(success_flags(recent, success_column)))
+               if success_column is not None else None)
+    return success, float(np.mean([r["steps"] for r in recent]))
 
 
 class Estimate(NamedTuple):

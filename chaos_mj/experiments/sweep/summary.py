@@ -24,7 +24,7 @@ from chaos_mj.experiments.sweep.stats import (
     final_stats,
     trailing_mean,
 )
-from chaos_mj.training import read_metrics
+from chaos_mj.training.run_dir import RunDirectory
 
 # ============================================================================ aggregation
 
@@ -65,7 +65,7 @@ class ConfigSummary:
         return [r for r in self.all_runs if not r.outcome.ok]
 
     def success(self) -> Estimate | None:
-        return bootstrap_ci([r.success for r in self.runs])
+        return bootstrap_ci([r.success for r in self.runs if r.success is not None])
 
     def steps(self) -> Estimate | None:
         return bootstrap_ci([r.steps for r in self.runs])
@@ -92,8 +92,10 @@ class ConfigSummary:
 def summarise_run(seed: int, outcome: Outcome, episodes: int) -> RunSummary:
     if not outcome.ok:
         return RunSummary(seed, outcome)
-    rows = read_metrics(Path(outcome.run_dir))[:episodes]
-    return RunSummary(seed, outcome, *final_stats(rows), episodes_to_success(rows),
+    run = RunDirectory(outcome.run_dir)
+    rows = run.read_metrics()[:episodes]
+    success = run.success_column()  # the task's success fact, as the run recorded it
+    return RunSummary(seed, outcome, *final_stats(rows, success), episodes_to_success(rows, success),
                       trailing_mean([r["steps"] for r in rows]))
 
 
