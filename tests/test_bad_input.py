@@ -2,13 +2,11 @@
 traceback, and leaves every file that existed before unchanged."""
 
 import hashlib
-import json
 import shutil
 from pathlib import Path
 
 import pytest
 
-from chaos_mj import assets
 from chaos_mj.cli import main
 
 SHORT = ["--task-option", "time_limit_steps=30"]

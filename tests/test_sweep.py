@@ -514,7 +514,6 @@ def test_ray_backend_runs_start_from_jobs(ray_instance, source_run, tmp_path):
 def test_sigterm_to_the_driver_stops_its_workers_with_a_checkpoint(tmp_path):
     """`kill DRIVER` must not leave the workers training on, orphaned: the driver forwards
     SIGTERM, each running worker checkpoints (as train() does on SIGTERM) and exits."""
-    import os
     import signal
     import subprocess
 
