@@ -9,6 +9,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 import mujoco as mj
+import numba
 import numpy as np
 from dm_control import mujoco
 from dm_control.mujoco import wrapper
@@ -21,17 +22,56 @@ from chaos_mj.tasks.errors import TaskError
 CONTACT_TOLERANCE = 1e-3  # metres of gap still counted as touching the obstacle (disc test)
 
 
+# The two below run on every control step (the sensors' pose): compiled, because the Python
+# calls cost more than the arithmetic (scripts/bench_env.py).
+@numba.njit(cache=True)
 def heading_of(root_qpos) -> float:
     """Yaw of a free joint's x axis from its qpos (x, y, z, qw, qx, qy, qz)."""
-    _, _, _, w, x, y, z = root_qpos
+    w, x, y, z = root_qpos[3], root_qpos[4], root_qpos[5], root_qpos[6]
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+@numba.njit(cache=True)
 def site_position(root_qpos, local_pos, out: np.ndarray) -> np.ndarray:
-    """World position of a point given in the frame of a free joint's body."""
-    mj.mju_rotVecQuat(out, local_pos, root_qpos[3:7])
-    out += root_qpos[:3]
+    """World position of a point given in the frame of a free joint's body.
+
+    The rotation is MuJoCo's ``mju_rotVecQuat`` (v' = v + 2 q x (w v + q x v), q the
+    quaternion's vector part), operation for operation, so the result is the same to the
+    last bit (tests/test_reach_avoid.py checks it)."""
+    w, x, y, z = root_qpos[3], root_qpos[4], root_qpos[5], root_qpos[6]
+    v0, v1, v2 = local_pos[0], local_pos[1], local_pos[2]
+    if v0 == 0 and v1 == 0 and v2 == 0:
+        r0 = r1 = r2 = 0.0
+    elif w == 1 and x == 0 and y == 0 and z == 0:
+        r0, r1, r2 = v0, v1, v2
+    else:
+        t0 = w * v0 + y * v2 - z * v1
+        t1 = w * v1 + z * v0 - x * v2
+        t2 = w * v2 + x * v1 - y * v0
+        r0 = v0 + 2 * (y * t2 - z * t1)
+        r1 = v1 + 2 * (z * t0 - x * t2)
+        r2 = v2 + 2 * (x * t1 - y * t0)
+    out[0] = r0 + root_qpos[0]
+    out[1] = r1 + root_qpos[1]
+    out[2] = r2 + root_qpos[2]
     return out
+
+
+# dm_control checks MuJoCo's warning counters around every step with a context manager and
+# numpy calls: about 10 % of a control step here (scripts/bench_env.py). The same check, with
+# the counters compared in two compiled loops, costs about 1 us.
+@numba.njit(cache=True)
+def _copy_counts(counts, out):
+    for i in range(counts.shape[0]):
+        out[i] = counts[i]
+
+
+@numba.njit(cache=True)
+def _any_rose(counts, before) -> bool:
+    for i in range(counts.shape[0]):
+        if counts[i] > before[i]:
+            return True
+    return False
 
 
 class Physics(mujoco.Physics):
@@ -143,15 +183,33 @@ class Physics(mujoco.Physics):
     any substep of the latest `step` (load_physics then installs `_scanning_step` as this
     physics' step; the paper's arena keeps dm_control's plain step)."""
 
+    def step(self, nstep: int = 1) -> None:
+        """dm_control's step (``mj_step`` x nstep), then its check: PhysicsError naming any
+        MuJoCo warning the step raised (logged instead inside ``suppress_physics_errors``)."""
+        if self.legacy_step:
+            return super().step(nstep)
+        _copy_counts(self._warnings, self._warnings_before)
+        mj.mj_step(self.model.ptr, self.data.ptr, nstep)
+        self._check_new_warnings()
+
     def _scanning_step(self, nstep: int = 1) -> None:
         m, d = self.model.ptr, self.data.ptr
         mask = self.obstacle_geom_mask()
         touched = False
-        with self.check_invalid_state():
-            for _ in range(nstep):  # the same computation as mj_step(m, d, nstep)
-                mj.mj_step(m, d, 1)
-                touched = touched or self.robot_contacts(mask) > 0
+        _copy_counts(self._warnings, self._warnings_before)
+        for _ in range(nstep):  # the same computation as mj_step(m, d, nstep)
+            mj.mj_step(m, d, 1)
+            touched = touched or self.robot_contacts(mask) > 0
         self.touched_obstacle = touched
+        self._check_new_warnings()
+
+    def _check_new_warnings(self) -> None:
+        """dm_control's check_invalid_state against the counts saved before the step (in
+        ``_warnings_before``, as dm_control keeps them): its own error and message."""
+        if _any_rose(self._warnings, self._warnings_before):
+            before = self._warnings_before.copy()
+            with self.check_invalid_state():  # which saves the counts now: put back the old
+                np.copyto(self._warnings_before, before)
 
     def robot_contacts(self, other_mask: np.ndarray) -> int:
         """Active contacts (MuJoCo's, at the latest substep, penetration or within margin)

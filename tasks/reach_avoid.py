@@ -25,6 +25,7 @@ import collections
 import math
 
 import mujoco as mj
+import numba
 import numpy as np
 from dm_control.rl import control
 from dm_control.utils import containers
@@ -284,12 +285,9 @@ class ReachAvoid(ChaosTask):
             cells = self._vision.read_frame(self._bound[1], origin, self._xmat)
         if self._cell_order is not None:
             cells = cells[:, self._cell_order]
-        goal = cells[0]
-        floor = self.config.goal_drive_floor
-        if floor > 0:
-            total = float(goal.sum())
-            if 0 < total < floor:  # a far goal drives the networks as a mid-field one does
-                goal = goal * (floor / total)
+        goal = cells[0]  # a fresh array every step: scaled in place
+        if self.config.goal_drive_floor > 0:
+            _raise_to_floor(goal, self.config.goal_drive_floor)
         if self.config.swap_sensors:  # the cables swapped: each input reads the other sensor
             return collections.OrderedDict(goal=cells[1], obstacle=goal)
         return collections.OrderedDict(goal=goal, obstacle=cells[1])
@@ -301,6 +299,78 @@ class ReachAvoid(ChaosTask):
 
     def get_termination(self, physics: Physics):
         return 0.0 if (self._reached or self._tipped) else None
+
+
+@numba.njit(cache=True)
+def _raise_to_floor(goal, floor):
+    """goal *= floor / sum(goal) where 0 < sum(goal) < floor: a far goal drives the networks
+    as a mid-field one does. The sum in numpy's own order (`_numpy_sum`), so the cells are
+    those of ``goal * (floor / goal.sum())`` to the last bit."""
+    total = _numpy_sum(goal)
+    if 0 < total < floor:
+        scale = floor / total
+        for i in range(goal.shape[0]):
+            goal[i] = goal[i] * scale
+
+
+@numba.njit(cache=True)
+def _numpy_sum(a):
+    """a.sum() as numpy adds a contiguous float64 array: halves split at a multiple of 8
+    until a part has at most 128 values, each part summed by `_block_sum` (tests/
+    test_reach_avoid.py compares them). The halves go on an explicit stack because numba
+    cannot cache a recursive function."""
+    if a.shape[0] <= 128:
+        return _block_sum(a, 0, a.shape[0])
+    starts, sizes = np.zeros(64, np.int64), np.zeros(64, np.int64)
+    halved = np.zeros(64, np.bool_)
+    partial = np.zeros(64)
+    depth, done = 1, 0
+    sizes[0] = a.shape[0]
+    while depth:
+        depth -= 1
+        start, n = starts[depth], sizes[depth]
+        if n <= 128:
+            partial[done] = _block_sum(a, start, n)
+            done += 1
+        elif halved[depth]:  # both halves summed: add them
+            done -= 1
+            partial[done - 1] = partial[done - 1] + partial[done]
+        else:
+            half = n // 2
+            half -= half % 8
+            halved[depth] = True
+            depth += 1
+            starts[depth], sizes[depth], halved[depth] = start + half, n - half, False
+            depth += 1
+            starts[depth], sizes[depth], halved[depth] = start, half, False
+            depth += 1
+    return partial[0]
+
+
+@numba.njit(cache=True)
+def _block_sum(a, start, n):
+    """numpy's sum of a[start:start + n] for n <= 128: eight running sums, then the rest."""
+    if n < 8:
+        total = 0.0
+        for i in range(start, start + n):
+            total += a[i]
+        return total
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    end = start + n - n % 8
+    for i in range(start + 8, end, 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(end, start + n):
+        total += a[i]
+    return total
 
 
 def environment(task_class=None, random=None, environment_kwargs=None,

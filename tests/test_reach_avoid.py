@@ -566,3 +566,67 @@ def test_broken_robot_files_give_one_clear_error(tmp_path):
     no_actuator.write_text(assets.DEFAULT_ROBOT_XML.read_text().replace('name="left"', 'name="l"'))
     with pytest.raises(tasks.TaskError, match=r"actuator 'l' is neither left\* nor right\*"):
         make_env(robot_xml=str(no_actuator))
+
+
+@pytest.mark.filterwarnings("ignore:The .warn. function is deprecated")  # dm_control logs with it
+@pytest.mark.parametrize("contact_test", ["disc", "contacts"])  # the plain and the scanning step
+def test_an_invalid_physics_state_raises_dm_control_s_error_naming_the_warning(contact_test,
+                                                                              caplog):
+    """A NaN velocity makes MuJoCo warn (and reset the state): env.step raises dm_control's
+    PhysicsError naming the warning, or logs it inside suppress_physics_errors; steps that
+    raise no new warning pass, before and after."""
+    from dm_control.rl.control import PhysicsError
+
+    for suppress in (False, True):
+        env = tasks.load("reach_avoid", seed=0, contact_test=contact_test)
+        env.reset()
+        env.step([0.1, 0.1])
+        env.physics.data.qvel[0] = np.nan
+        if suppress:
+            with env.physics.suppress_physics_errors():
+                env.step([0.1, 0.1])
+            assert "Warning(s) raised: mjWARN_BADQVEL" in caplog.text
+        else:
+            with pytest.raises(PhysicsError, match="Warning.s. raised: mjWARN_BADQVEL"):
+                env.step([0.1, 0.1])
+        assert np.isfinite(env.physics.data.qvel).all()  # MuJoCo reset the state
+        env.step([0.1, 0.1])  # no new warning: the counter stays where the warning left it
+
+
+def test_the_compiled_sensor_pose_is_mujoco_s_to_the_last_bit():
+    """site_position rotates as mju_rotVecQuat does and heading_of is the quaternion's yaw,
+    bit for bit: a different last bit would change every chaotic run made before them."""
+    import mujoco
+
+    from chaos_mj.tasks.arena import heading_of, site_position
+
+    rng = np.random.default_rng(0)
+    rotated, out = np.zeros(3), np.zeros(3)
+    for k in range(2000):
+        quat = rng.normal(size=4)
+        if k % 2:  # nearly flat, as on the floor: tiny roll and pitch
+            quat[1:3] *= 1e-6
+        quat /= np.linalg.norm(quat)
+        root = np.concatenate([rng.normal(size=3) * 5, quat])
+        local = rng.normal(size=3) if k % 3 else np.array([0.0, 0.0, 0.25])
+        mujoco.mju_rotVecQuat(rotated, local, quat)
+        assert np.array_equal(site_position(root, local, out), rotated + root[:3])
+        w, x, y, z = quat
+        assert heading_of(root) == math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def test_the_goal_floor_sums_the_cells_in_numpy_s_order():
+    """The floor's compiled sum is numpy's, to the last bit, at every sensor size (72 cells,
+    three rings of 72, ...), so the floored cells are those numpy would give."""
+    from chaos_mj.tasks.reach_avoid import _numpy_sum, _raise_to_floor
+
+    rng = np.random.default_rng(0)
+    for n in list(range(1, 300)) + [432, 1000]:
+        for _ in range(5):
+            cells = rng.random(n) * (rng.random(n) < 0.3)
+            assert _numpy_sum(cells) == cells.sum(), n
+            floored = cells.copy()
+            _raise_to_floor(floored, 6.0)
+            total = cells.sum()
+            expected = cells * (6.0 / total) if 0 < total < 6.0 else cells
+            assert np.array_equal(floored, expected), n
