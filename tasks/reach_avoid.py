@@ -179,10 +179,10 @@ class ReachAvoid(ChaosTask):
         raw = np.asarray(action)
         if raw.dtype.kind not in "fiu":  # strings, bools, None and objects are no commands
             raise TaskError(f"action must be two numbers (left, right), got {action!r}")
-        values = raw.astype(np.float64)
-        if values.shape != (2,):
-            raise TaskError(f"action must have shape (2,) (left, right), got shape {values.shape}")
-        left, right = values.tolist()
+        if raw.shape != (2,):
+            raise TaskError(f"action must have shape (2,) (left, right), got shape {raw.shape}")
+        left, right = raw.tolist()
+        left, right = float(left), float(right)
         if not (math.isfinite(left) and math.isfinite(right)):
             raise TaskError(f"action must be finite, got [{left}, {right}]")
         # Out-of-range commands are clipped to the actor's output range, as documented.

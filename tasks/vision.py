@@ -78,8 +78,10 @@ class OmniVision:
             self._masks.append(mask)
         # Buffers reused every step: this runs once per control step of every episode.
         self._vec = np.zeros((self.n_rays, 3))
+        self._vec_flat = self._vec.reshape(-1)  # a view: what mj_multiRay reads
         self._geomid = np.zeros(self.n_rays, dtype=np.int32)
         self._dist = np.zeros((len(geom_groups), self.n_rays))
+        self._casts = list(zip(self._dist, self._masks))  # (distance row, group mask)
 
     def ray_directions(self, yaw: float) -> np.ndarray:
         """World-frame unit vectors of every ray (n_rays x 3) for a robot heading ``yaw``."""
@@ -100,14 +102,13 @@ class OmniVision:
         return self._cells(data, origin)
 
     def _cells(self, data, origin) -> np.ndarray:
-        vec = self._vec.reshape(-1)
-        dist = self._dist
-        for row, mask in zip(dist, self._masks):
-            mujoco.mj_multiRay(self._model, data, origin, vec, mask, 1, self._body_exclude,
-                               self._geomid, row, None, self.n_rays, self.sensor_range)
+        model, vec, n_rays, geomid = self._model, self._vec_flat, self.n_rays, self._geomid
+        for row, mask in self._casts:
+            mujoco.mj_multiRay(model, data, origin, vec, mask, 1, self._body_exclude,
+                               geomid, row, None, n_rays, self.sensor_range)
         cells = np.empty((len(self._masks), self.n_rings * self.n_cells))
-        _cells_from_distances(dist, self.sensor_range, self.view_distance, self.rays_per_cell,
-                              self._coverage, cells)
+        _cells_from_distances(self._dist, self.sensor_range, self.view_distance,
+                              self.rays_per_cell, self._coverage, cells)
         return cells
 
 
