@@ -181,7 +181,7 @@ class Physics(mujoco.Physics):
     touched_obstacle = False
     """With contact_test "contacts": whether a robot geom touched an obstacle-group geom on
     any substep of the latest `step` (load_physics then installs `_scanning_step` as this
-    physics' step; the paper's arena keeps dm_control's plain step)."""
+    physics' step; the paper's arena keeps the plain `step`)."""
 
     def step(self, nstep: int = 1) -> None:
         """dm_control's step (``mj_step`` x nstep), then its check: PhysicsError naming any

@@ -24,7 +24,7 @@ training sessions, from timing.json; PPO: the whole job).
 PPO is Stable-Baselines3's PPO("MlpPolicy") with its default hyper-parameters on the
 Gymnasium environment (tasks.gym_env), actions rescaled to [-1, 1] as SB3 recommends;
 an episode's success is the task's success fact at its end (reach_avoid: the goal reached),
-read from the environment's ``step_facts``. Needs `pip install torch` (the CPU
+the environment's ``info["is_success"]``. Needs `pip install torch` (the CPU
 build) and `pip install "chaos-mj[baselines]"`.
 """
 

@@ -95,8 +95,8 @@ def summarise_run(seed: int, outcome: Outcome, episodes: int) -> RunSummary:
     run = RunDirectory(outcome.run_dir)
     rows = run.read_metrics()[:episodes]
     success = run.success_column()  # the task's success fact, as the run recorded it
-    return RunSummary(seed, outcome, *final_stats(rows, success), episodes_to_success(rows, success),
-                      trailing_mean([r["steps"] for r in rows]))
+    return RunSummary(seed, outcome, *final_stats(rows, success),
+                      episodes_to_success(rows, success), trailing_mean([r["steps"] for r in rows]))
 
 
 def summarise(sweep: Sweep, outcomes: list[Outcome]) -> list[ConfigSummary]:
