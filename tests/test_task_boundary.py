@@ -101,7 +101,8 @@ def test_a_sweep_reads_success_from_the_task_s_own_fact(arrive_sweep):
     (before: every run of such a task failed with KeyError 'reached')."""
     import csv
 
-    runs = {row["label"]: row for row in csv.DictReader(open(arrive_sweep / "runs.csv"))}
+    table = (arrive_sweep / "runs.csv").read_text().splitlines()
+    runs = {row["label"]: row for row in csv.DictReader(table)}
     assert {row["status"] for row in runs.values()} == {"trained"}
     by_limit = {label.split("time_limit_steps=")[1].split()[0]: row for label, row in runs.items()}
     assert float(by_limit["30"]["success"]) == 1.0 and float(by_limit["2"]["success"]) == 0.0
@@ -113,9 +114,8 @@ def test_a_sweep_reads_success_from_the_task_s_own_fact(arrive_sweep):
 def test_learning_check_reads_success_from_the_task_s_own_fact(arrive_sweep):
     from chaos_mj.experiments.learning_check import check_run, run_dirs
 
-    rows = {Path(r["run"]).parent.name: r for r in
-            (check_run((str(d), 2, 0, None)) for d in run_dirs(arrive_sweep))}
-    successes = sorted((r["last_success"], r["frozen"]) for r in rows.values())
+    rows = [check_run((str(d), 2, 0, None)) for d in run_dirs(arrive_sweep)]  # 2 frozen layouts
+    successes = sorted((r["last_success"], r["frozen"]) for r in rows)
     assert successes == [(0.0, 0.0), (1.0, 1.0)]
 
 
