@@ -1,6 +1,7 @@
 """Runs survive what schedulers and crashes do: SIGTERM, wall-time checkpoints, resumes that
 ask for less, and a task that fails inside a run."""
 
+import importlib
 import json
 import os
 import signal
@@ -67,6 +68,46 @@ def test_a_stop_arriving_while_a_checkpoint_is_written_reports_that_checkpoint(
     assert "interrupted: checkpoint at episode 6 " in capsys.readouterr().out
     assert checkpoints.episodes_saved(tmp_path / "run" / "checkpoints") == [0, 3, 6]
     assert len(read_metrics(tmp_path / "run")) == 6
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("signals", [1, 2])
+def test_a_signal_inside_a_step_stops_the_run_after_that_step(tmp_path, monkeypatch, capsys,
+                                                               signum, signals):
+    # The handler must not raise where the signal lands: inside a step that can be a callback
+    # of numba's compiled code, which then fails with a SystemError instead of stopping (seen
+    # in CI). One signal lets the step finish; a second one, not yet served, stops at once.
+    training = importlib.import_module("chaos_mj.training.train")
+    make_env, steps, finished = training.make_env, [], []
+
+    def env_whose_100th_step_is_signalled(config):
+        env = make_env(config)
+        step = env.step
+
+        def signalled_step(action):
+            steps.append(action)
+            for _ in range(signals if len(steps) == 100 else 0):
+                os.kill(os.getpid(), signum)
+            timestep = step(action)
+            finished.append(len(steps))
+            return timestep
+
+        env.step = signalled_step
+        return env
+
+    monkeypatch.setattr(training, "make_env", env_whose_100th_step_is_signalled)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        config = RunConfig(task_options=SHORT, seed=2, episodes=50, checkpoint_every=1)
+        result = train(config, tmp_path / "run", progress=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert result.stopped == "interrupted" and len(steps) == 100
+    assert finished[-1] == (100 if signals == 1 else 99)
+    done = len(read_metrics(tmp_path / "run"))  # the episodes finished before the stop
+    assert 1 <= done < 50
+    assert f"interrupted: checkpoint at episode {done} " in capsys.readouterr().out
+    assert checkpoints.episodes_saved(tmp_path / "run" / "checkpoints")[-1] == done
 
 
 def test_wall_time_checkpoints_are_dropped_once_a_later_one_is_written(tmp_path):

@@ -195,10 +195,19 @@ class _Terminated(BaseException):
     """SIGTERM arrived: stop like Ctrl-C (a checkpoint at the last finished episode)."""
 
 
+_STOPS = (KeyboardInterrupt, _Terminated)
+
+
 class _StopSignals:
-    """SIGTERM and Ctrl-C stop a run at once, except inside `held()`: a signal that arrives
-    while a checkpoint is written and the loop's boundary moves to it waits until both are
-    done, so the checkpoint the stop reports is always the latest one on disk."""
+    """SIGTERM and Ctrl-C stop a run at the next control step, never inside one.
+
+    The handler only records the signal; `check` (called between steps) raises it. An
+    exception raised by the handler itself would land wherever Python happens to be,
+    including a callback of numba's compiled code, which then fails with a SystemError
+    instead of stopping. A second signal before the loop reaches a step (a first-call
+    compile, a long hook) stops at once. Inside `held()` every signal waits: a checkpoint is
+    being written and the loop's boundary moves to it, so the checkpoint the stop reports is
+    always the latest one on disk."""
 
     def __init__(self):
         self.holding = False
@@ -206,11 +215,15 @@ class _StopSignals:
 
     def _stop(self, exception: type[BaseException]):
         def handler(signum, frame):
-            if self.holding:
-                self.pending = exception
-            else:
+            if self.pending is not None and not self.holding:
                 raise exception()
+            self.pending = self.pending or exception
         return handler
+
+    def check(self, *_) -> None:
+        """Raise the stop a signal asked for, if any (an `on_step` of `run_episode`)."""
+        if self.pending is not None:
+            raise self.pending()
 
     @contextlib.contextmanager
     def installed(self):
@@ -237,8 +250,14 @@ class _StopSignals:
             yield
         finally:
             self.holding = False
-        if self.pending is not None:
-            raise self.pending()
+        self.check()
+
+
+def _is_stop(exc: BaseException) -> bool:
+    """A stop signal's exception; also one that a forced stop raised inside a numba call,
+    which reaches Python as a SystemError caused by it."""
+    return isinstance(exc, _STOPS) or (isinstance(exc, SystemError)
+                                       and isinstance(exc.__cause__, _STOPS))
 
 
 def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
@@ -276,7 +295,7 @@ def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
                     stopped = "max_env_steps"
                     break
                 try:
-                    stats = run_episode(env, agent, learn=True)
+                    stats = run_episode(env, agent, learn=True, on_step=stops.check)
                 except DivergedError as exc:
                     raise _diverged(run, episode, str(exc)) from None
                 except UserError as exc:  # the task's TaskError: e.g. an unplaceable layout
@@ -301,7 +320,9 @@ def _train_in(run: RunDirectory, config: RunConfig, progress: bool, hooks,
             if stopped == "max_env_steps":  # keep the final state too
                 with stops.held():
                     saver.save(boundary, metrics, timed=False)
-        except (KeyboardInterrupt, _Terminated):
+        except BaseException as exc:
+            if not _is_stop(exc):
+                raise
             stopped = "interrupted"
             stops.holding = True  # a second signal must not cut the last checkpoint short
             saver.save(boundary, metrics[:boundary.episode], timed=False)
