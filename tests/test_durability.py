@@ -42,6 +42,16 @@ def test_sigterm_checkpoints_like_ctrl_c_and_the_resume_matches(tmp_path):
     assert (run_dir / "metrics.csv").read_bytes() == (reference / "metrics.csv").read_bytes()
 
 
+def train_with_ctrl_c(config: RunConfig, run_dir: Path):
+    """train() with Ctrl-C as in a terminal: a shell starts background jobs with SIGINT
+    ignored, and a run keeps it so (`nohup ... &` must not stop at a stray Ctrl-C)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return train(config, run_dir, progress=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_a_stop_arriving_while_a_checkpoint_is_written_reports_that_checkpoint(
         tmp_path, monkeypatch, capsys, signum):
@@ -56,14 +66,8 @@ def test_a_stop_arriving_while_a_checkpoint_is_written_reports_that_checkpoint(
         return path
 
     monkeypatch.setattr(checkpoints, "save_snapshot", write_then_signal)
-    # Ctrl-C as in a terminal: a shell starts background jobs with SIGINT ignored, and a run
-    # keeps it so (`nohup ... &` must not stop at a stray Ctrl-C).
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        config = RunConfig(task_options=SHORT, seed=2, episodes=12, checkpoint_every=3)
-        result = train(config, tmp_path / "run", progress=False)
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    config = RunConfig(task_options=SHORT, seed=2, episodes=12, checkpoint_every=3)
+    result = train_with_ctrl_c(config, tmp_path / "run")
     assert result.stopped == "interrupted"
     assert "interrupted: checkpoint at episode 6 " in capsys.readouterr().out
     assert checkpoints.episodes_saved(tmp_path / "run" / "checkpoints") == [0, 3, 6]
@@ -96,12 +100,8 @@ def test_a_signal_inside_a_step_stops_the_run_after_that_step(tmp_path, monkeypa
         return env
 
     monkeypatch.setattr(training, "make_env", env_whose_100th_step_is_signalled)
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        config = RunConfig(task_options=SHORT, seed=2, episodes=50, checkpoint_every=1)
-        result = train(config, tmp_path / "run", progress=False)
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    config = RunConfig(task_options=SHORT, seed=2, episodes=50, checkpoint_every=1)
+    result = train_with_ctrl_c(config, tmp_path / "run")
     assert result.stopped == "interrupted" and len(steps) == 100
     assert finished[-1] == (100 if signals == 1 else 99)
     done = len(read_metrics(tmp_path / "run"))  # the episodes finished before the stop

@@ -223,6 +223,7 @@ class _StopSignals:
     def check(self, *_) -> None:
         """Raise the stop a signal asked for, if any (an `on_step` of `run_episode`)."""
         if self.pending is not None:
+            self.holding = True  # stopping now: a further signal must not cut the checkpoint
             raise self.pending()
 
     @contextlib.contextmanager
