@@ -51,6 +51,7 @@ from chaos_mj.experiments.sweep.stats import (  # the sweep's definitions, share
     WINDOW,
     episodes_to_success,
     final_stats,
+    success_flags,
     trailing_mean,
 )
 
@@ -134,10 +135,11 @@ def actor_critic_log(job: Job) -> RunLog:
     from chaos_mj.training.run_dir import RunDirectory
 
     run = RunDirectory(job.run_dir)
-    success = run.success_column()  # the task's success fact, as the run recorded it
-    rows = [{"episode": row["episode"], "steps": row["steps"],
-             SUCCESS: bool(success is not None and row[success]), "env_steps": row["env_steps"]}
-            for row in run.read_metrics()]
+    metrics = run.read_metrics()
+    # The task's success fact, as the run recorded it.
+    successes = success_flags(metrics, run.success_column())
+    rows = [{"episode": row["episode"], "steps": row["steps"], SUCCESS: succeeded,
+             "env_steps": row["env_steps"]} for row, succeeded in zip(metrics, successes)]
     episodes = [row for row in rows if row["env_steps"] <= job.env_steps]
     write_episodes(job.run_dir / "episodes.csv", episodes)
     sessions = json.loads((job.run_dir / "timing.json").read_text())["sessions"]
