@@ -124,6 +124,45 @@ def test_a_job_is_a_run_config_and_its_budget(tmp_path):
         "Noise preset `bptt`, noise_sigma=0.2, PPO with Stable-Baselines3's defaults. ")
 
 
+def test_the_recurrent_baseline_is_an_agent_like_ppo(tmp_path):
+    """RecurrentPPO (sb3-contrib's MlpLstmPolicy), the memory baseline, is a baseline job as
+    PPO is: run first, never validated as a learner, its settings stated."""
+    jobs = compare_module.make_jobs(["chaotic", "recurrent_ppo", "ppo"], [1], 500, tmp_path)
+    assert [job.agent for job in jobs] == ["recurrent_ppo", "ppo", "chaotic"]
+    assert [job.is_baseline for job in jobs] == [True, True, False]
+    assert jobs[0].run_dir == tmp_path / "runs" / "recurrent_ppo-seed1"
+    text = compare_module.setting_text(jobs, 2)
+    assert text.startswith("Chaotic preset `default`, PPO with Stable-Baselines3's defaults, "
+                           "RecurrentPPO (MlpLstmPolicy) with sb3-contrib's defaults. ")
+    assert compare_module.LABELS["recurrent_ppo"] == "RecurrentPPO (sb3-contrib, LSTM)"
+    assert "recurrent_ppo" in compare_command.AGENTS
+
+
+def test_a_missing_baseline_library_is_one_line(tmp_path, capsys, monkeypatch):
+    """Without sb3-contrib (or Stable-Baselines3), asking for its baseline stops before any
+    run, naming what to install."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "sb3_contrib" else real(name, *a))
+    assert main(["compare", "--agents", "chaotic,recurrent_ppo", "--env-steps", "100",
+                 "--seeds", "1", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "chaos-mj: error: recurrent_ppo needs sb3_contrib: pip install torch (CPU build)")
+    assert not (tmp_path / "out" / "runs").exists()
+
+
+def test_short_compare_with_recurrent_ppo(tmp_path):
+    pytest.importorskip("sb3_contrib")
+    run_compare(tmp_path, "recurrent_ppo", env_steps=2000, seeds="1", workers="1")
+    rows = read_rows(tmp_path / "compare.csv")
+    assert [row["agent"] for row in rows] == ["recurrent_ppo"]
+    assert 0 < int(rows[0]["env_steps"]) <= 2000 and int(rows[0]["episodes"]) >= 2
+    assert "| RecurrentPPO (sb3-contrib, LSTM)" in (tmp_path / "compare.md").read_text()
+
+
 def test_short_compare_with_ppo(tmp_path):
     pytest.importorskip("stable_baselines3")
     run_compare(tmp_path, "ppo,noise", env_steps=2000, seeds="1", workers="1")

@@ -1,5 +1,6 @@
-"""The terrain scene's plateau, physically: a robot driven head-on up each 15 degree ramp
-reaches the goal on it, and sees the goal column all the way (target 1's diagnosis)."""
+"""The terrain scene's plateau, physically: a robot driven head-on up each 15 degree slope
+reaches the goal on it, sees the goal column all the way, and a goal-seeking driver gets onto
+it from a corner too (the diagnoses of why the terrain was not learned)."""
 
 import math
 
@@ -8,9 +9,10 @@ import pytest
 
 from chaos_mj import tasks
 from chaos_mj.tasks.base import Layout
+from conftest import load_study
 
-# The plateau (0.3 m high, x -3..3, y 5.5..10 against the north wall) and its three ramps:
-# a start 2-3 m before each ramp's foot, facing the goal at (0, 8) head-on.
+# The plateau (0.3 m high, x -3..3, y 5.5..10 against the north wall) and three of its slopes:
+# a start 2-3 m before each slope's foot, facing the goal at (0, 8) head-on.
 RAMP_STARTS = {"front": (0.0, 2.0, 90.0), "east": (7.0, 7.75, 180.0), "west": (-7.0, 7.75, 0.0)}
 PLATEAU_ROOT_HEIGHT = 0.3 + 0.1  # the plateau plus the robots' wheel radius
 
@@ -57,3 +59,17 @@ def test_the_paper_robots_rigid_casters_turn_it_away_at_the_ramps_foot():
     env, rows = climb("two_wheeled", "front", steps=60)
     assert not env.task.step_facts()[0]
     assert abs(rows[-1][0] - math.pi / 2) > 0.3
+
+
+@pytest.mark.parametrize("robot", ["two_wheeled_rover", "four_wheeled"])
+@pytest.mark.parametrize("x", [6.5, -6.5])
+def test_a_goal_seeking_driver_climbs_onto_the_plateau_at_a_corner(robot, x):
+    """From the south-east and south-west the straight line to the goal crosses the plateau's
+    corner. Ramps on three sides left a 0.3 m step there, where a policy that heads for the
+    goal stuck (4 of 30 layouts of the scripted driver); the mound's slopes meet at the
+    corners."""
+    env = tasks.load("reach_avoid", seed=0, robot=robot, scene="terrain")
+    env.task.fixed_layout = Layout((x, 2.0), math.atan2(6.0, -x), (8.0, -8.0))
+    reached, steps, _, _ = load_study("terrain_reach").drive(env)
+    assert reached, f"{robot} from ({x}, 2) stopped short of the goal"
+    assert steps < 100

@@ -9,8 +9,11 @@ from chaos_mj.cli import main
 from chaos_mj.tasks import variants
 
 TABLE = Path(__file__).resolve().parent.parent / "scripts" / "studies" / "variant_table.json"
-OFFERED = {("four_wheeled", "arena"), ("two_wheeled", "terrain"), ("four_wheeled", "terrain"),
-           ("four_wheeled", "heights"), ("two_wheeled_rover", "terrain")}
+OFFERED = {("four_wheeled", "arena"), ("two_wheeled_rover", "terrain"), ("four_wheeled", "terrain"),
+           ("four_wheeled", "heights")}
+NOT_OFFERED = {("two_wheeled", "terrain")}
+"""The paper's robot climbs the terrain only at an angle (its rigid casters): the terrain's
+two-wheeler is two_wheeled_rover (docs/variants.md)."""
 
 
 def pairs() -> set[tuple[str, str]]:
@@ -20,8 +23,9 @@ def pairs() -> set[tuple[str, str]]:
 
 def test_the_table_lists_every_offered_pair_and_every_shipped_robot():
     listed = pairs()
-    assert OFFERED <= listed
-    assert {robot for robot, _ in listed} == set(variants.robot_names())
+    assert OFFERED <= listed and not NOT_OFFERED & listed
+    # two_wheeled in the arena is the paper's task itself (its ten seeds: docs/results.md)
+    assert {robot for robot, _ in listed} | {"two_wheeled"} == set(variants.robot_names())
     assert {scene for _, scene in listed} | {"arena"} == set(variants.scene_names())
     heights = [c for c in json.loads(TABLE.read_text())["configs"]
                if c["task_options"]["scene"] == "heights"]

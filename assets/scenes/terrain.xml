@@ -1,5 +1,5 @@
-<!-- Terrain: the arena with a plateau 0.3 m high around the goal, reached by 15 degree ramps
-on three sides, and a 10 degree ridge across the south-west.
+<!-- Terrain: the arena with a plateau 0.3 m high around the goal, reached by 15 degree slopes
+from every side (a mound), and a 10 degree ridge across the south-west.
 
 Keeps the scene contract of docs/variants.md (one <include>, the robot slot; mocap bodies goal
 and obstacle; goal in group 4, obstacles in group 5). Terrain geoms are group 0, class
@@ -27,6 +27,14 @@ placed. Sensor rays see through terrain (each sensor sees only its group). -->
     <material name="wall" rgba="0.45 0.45 0.5 1"/>
     <material name="goal" rgba="0.1 0.85 0.2 0.6"/>
     <material name="obstacle" rgba="0.9 0.15 0.1 1"/>
+    <!-- The plateau and its slopes as one convex mound (a truncated pyramid): top x -3..3,
+         y 5.5..10.2 (under the north wall) at 0.3 m; every side falls at 15 degrees to the
+         floor, 1.12 m out. Reachable from every direction: three ramps (boxes) left two
+         corners where a 0.3 m step stopped a robot heading straight for the goal (a scripted
+         goal-seeking driver stuck there on 4 of 30 layouts, scripts/studies/terrain_reach.py). -->
+    <mesh name="mound"
+          vertex="-3.0000 -2.2500 0.3   3.0000 -2.2500 0.3   3.0000 2.4500 0.3   -3.0000 2.4500 0.3
+                  -4.1196 -3.3696 0     4.1196 -3.3696 0     4.1196 3.5696 0     -4.1196 3.5696 0"/>
   </asset>
 
   <default>
@@ -46,10 +54,7 @@ placed. Sensor rays see through terrain (each sensor sees only its group). -->
     <geom name="wall_east" class="wall" pos="10.1 0 0.3" size="0.1 10 0.3"/>
     <geom name="wall_west" class="wall" pos="-10.1 0 0.3" size="0.1 10 0.3"/>
 
-    <geom name="plateau" class="terrain" pos="0.0000 7.7500 0.1500" size="3.0000 2.2500 0.1500"/>
-    <geom name="ramp_front" class="terrain" pos="0.0000 4.9531 0.1017" size="3.0000 0.5796 0.0500" euler="0.2617994 0.0000000 0.0000000"/>
-    <geom name="ramp_east" class="terrain" pos="3.5469 7.7500 0.1017" size="0.5796 2.2500 0.0500" euler="0.0000000 0.2617994 0.0000000"/>
-    <geom name="ramp_west" class="terrain" pos="-3.5469 7.7500 0.1017" size="0.5796 2.2500 0.0500" euler="0.0000000 -0.2617994 0.0000000"/>
+    <geom name="mound" class="terrain" type="mesh" mesh="mound" pos="0 7.75 0"/>
     <geom name="ridge_north" class="terrain" pos="-5.0000 -3.5833 0.0258" size="2.5000 0.4419 0.0500" euler="-0.1745329 0.0000000 0.0000000"/>
     <geom name="ridge_south" class="terrain" pos="-5.0000 -4.4167 0.0258" size="2.5000 0.4419 0.0500" euler="0.1745329 0.0000000 0.0000000"/>
 

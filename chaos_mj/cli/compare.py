@@ -1,5 +1,5 @@
-"""``chaos-mj compare``: the chaotic learner, the noise baseline and PPO side by side on
-a task (default reach_avoid), on the same seeds and env-step budget
+"""``chaos-mj compare``: the chaos-based learners, the noise baseline, PPO and RecurrentPPO
+side by side on a task (default reach_avoid), on the same seeds and env-step budget
 (`chaos_mj.experiments.compare`)."""
 
 from __future__ import annotations
@@ -11,14 +11,15 @@ from pathlib import Path
 from chaos_mj import learners
 from chaos_mj.cli import _variant_flags
 from chaos_mj.errors import UserError
+from chaos_mj.experiments.baselines import BASELINES
 
 NAME = "compare"
-HELP = ("the chaotic learner, the noise baseline and PPO on the same seeds and env steps: "
+HELP = ("the learners, PPO and RecurrentPPO on the same seeds and env steps: "
         "tables (compare.md, compare.csv) and learning curves (compare.png)")
 
 LEARNERS = tuple(learners.LEARNERS)
 """The registered learners: each gets --NAME-preset and --NAME-set (td3_cbrl: --td3-cbrl-...)."""
-AGENTS = (*LEARNERS, "ppo")
+AGENTS = (*LEARNERS, *BASELINES)
 DEFAULTS = {"task": "reach_avoid", "seeds": "3", "env_steps": 300_000,
             "agents": "chaotic,noise,ppo",
             "out": Path("runs/compare"), "workers": min(2, os.cpu_count() or 1),

@@ -1,4 +1,4 @@
-"""Side by side on a task (default reach_avoid): the chaotic learner, the conventional noise baseline and PPO.
+"""Side by side on a task (default reach_avoid): the chaos-based learners, the noise baseline, PPO, RecurrentPPO.
 
     chaos-mj compare                                    # 3 seeds, 300k steps each
     chaos-mj compare --seeds 5 --env-steps 1000000 --agents chaotic,noise,ppo --out runs/compare
@@ -14,19 +14,21 @@ when the command runs again, an interrupted one resumed. Writes to OUT:
     compare.md     the tables (also printed): per learner and per run
     compare.csv    one row per run
     compare.png    steps to the goal (100-episode mean) against environment steps
-    runs/          each run's own directory (the actor-critics' run directories, PPO's metrics)
+    runs/          each run's own directory (the actor-critics' run directories, the
+                   baselines' episodes)
 
 Metrics, over the episodes that ended within the budget: success rate and mean steps per
 episode (a failure counts its full length, time_limit_steps) over the last 100 episodes;
 environment steps when the 100-episode success rate first reaches 0.9 (the sweep's
 `episodes_to_success`, the one definition); wall time of the run (the actor-critics: their
-training sessions, from timing.json; PPO: the whole job).
+training sessions, from timing.json; a baseline: the whole job).
 
-PPO is Stable-Baselines3's PPO("MlpPolicy") with its default hyper-parameters on the
-Gymnasium environment (tasks.gym_env), actions rescaled to [-1, 1] as SB3 recommends;
-an episode's success is the task's success fact at its end (reach_avoid: the goal reached),
-the environment's ``info["is_success"]``. Needs `pip install torch` (the CPU
-build) and `pip install "chaos-mj[baselines]"`.
+The baselines (`chaos_mj.experiments.baselines`) are Stable-Baselines3's PPO("MlpPolicy")
+and sb3-contrib's RecurrentPPO("MlpLstmPolicy"), with their default hyper-parameters, on the
+Gymnasium environment (tasks.gym_env), actions rescaled to [-1, 1] as SB3 recommends; an
+episode's success is the task's success fact at its end (reach_avoid: the goal reached), the
+environment's ``info["is_success"]``. They need `pip install torch` (the CPU build) and
+`pip install "chaos-mj[baselines]"`.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ import numpy as np
 from chaos_mj import learners
 from chaos_mj.errors import UserError
 from chaos_mj.experiments import parent_death
+from chaos_mj.experiments.baselines import BASELINES, INSTALL
 from chaos_mj.experiments.sweep.stats import (  # the sweep's definitions, shared
     SUCCESS_TARGET,  # noqa: F401 (compare.SUCCESS_TARGET, as before)
     WINDOW,
@@ -56,8 +59,8 @@ from chaos_mj.experiments.sweep.stats import (  # the sweep's definitions, share
 )
 from chaos_mj.training import RunConfig
 
-AGENTS = (*learners.LEARNERS, "ppo")
-"""Every registered learner, then PPO (Stable-Baselines3's, no registered learner)."""
+AGENTS = (*learners.LEARNERS, *BASELINES)
+"""Every registered learner, then the baselines (the libraries', no registered learner)."""
 SUCCESS = "success"
 """A run's episodes' column of the task's success fact (compare's own name for it)."""
 EPISODE_COLUMNS = ("episode", "steps", SUCCESS, "env_steps")
@@ -65,7 +68,8 @@ EPISODE_COLUMNS = ("episode", "steps", SUCCESS, "env_steps")
 _LOOKS = {"chaotic": ("tab:red", "chaotic (ChNN, causality traces)"),
           "noise": ("tab:blue", "noise actor-critic (Fig. 4a)"),
           "td3_cbrl": ("tab:purple", "TD3-CBRL (chaotic reservoir, TD3 readout)"),
-          "ppo": ("tab:green", "PPO (Stable-Baselines3)")}
+          "ppo": ("tab:green", BASELINES["ppo"].label),
+          "recurrent_ppo": ("tab:olive", BASELINES["recurrent_ppo"].label)}
 """Colour and label of the agents named so far; a learner registered later gets one of
 matplotlib's cycle colours and its own name."""
 COLORS = {agent: _LOOKS.get(agent, (f"C{i}", agent))[0] for i, agent in enumerate(AGENTS)}
@@ -74,13 +78,13 @@ LABELS = {agent: _LOOKS.get(agent, (f"C{i}", agent))[1] for i, agent in enumerat
 
 @dataclasses.dataclass(frozen=True)
 class Job:
-    """One learner on one seed: the run's `RunConfig` (the one description of a run; a PPO
-    job's names agent "ppo", no registered learner, and is never validated) and what is
-    compare's own, the env-step budget and the run directory."""
+    """One learner on one seed: the run's `RunConfig` (the one description of a run; a
+    baseline job's names its baseline, no registered learner, and is never validated) and
+    what is compare's own, the env-step budget and the run directory."""
 
     config: RunConfig = dataclasses.field(hash=False)
-    """Task, task options, agent, preset, agent options and seed (PPO derives the same task
-    seed from it and uses its task options; its preset and agent options are unused)."""
+    """Task, task options, agent, preset, agent options and seed (a baseline derives the same
+    task seed from it and uses its task options; its preset and agent options are unused)."""
     env_steps: int
     """Environment steps to train for."""
     run_dir: Path
@@ -93,6 +97,10 @@ class Job:
     @property
     def seed(self) -> int:
         return self.config.seed
+
+    @property
+    def is_baseline(self) -> bool:
+        return self.config.agent in BASELINES
 
 
 class RunsFailed(UserError):
@@ -119,7 +127,8 @@ def run_config(job: Job) -> RunConfig:
 def make_jobs(agents, seeds, env_steps: int, out: Path, presets: dict | None = None,
               agent_options: dict | None = None, task_options: dict | None = None,
               task: str = "reach_avoid") -> list[Job]:
-    """Every agent on every seed, PPO (the slowest) first, each in OUT/runs/<agent>-seed<N>.
+    """Every agent on every seed, the baselines (the slowest) first, each in
+    OUT/runs/<agent>-seed<N>.
     `presets` and `agent_options` are per agent ("chaotic", "noise"; default: the default
     preset, no overrides), `task` (any task name) and `task_options` for every learner. A bad
     task, task options and learner fields raise UserError here, before any run starts."""
@@ -136,11 +145,11 @@ def make_jobs(agents, seeds, env_steps: int, out: Path, presets: dict | None = N
                                 task_options=dict(task_options))
                for agent in AGENTS if agent in agents or agent in presets or agent in agent_options}
     for config in configs.values():  # and bad learner fields too, of every learner given
-        if config.agent != "ppo":  # PPO is Stable-Baselines3's, no registered learner
+        if config.agent not in BASELINES:  # a baseline is the library's, no registered learner
             config.validate()
     return [Job(dataclasses.replace(configs[agent], seed=seed), env_steps,
                 Path(out) / "runs" / f"{agent}-seed{seed}")
-            for agent in sorted(agents, key=lambda a: a != "ppo") for seed in seeds]
+            for agent in sorted(agents, key=lambda a: a not in BASELINES) for seed in seeds]
 
 
 def run_actor_critics(jobs: list[Job], workers: int) -> list[RunLog]:
@@ -183,10 +192,12 @@ def actor_critic_log(job: Job) -> RunLog:
     return RunLog(job, episodes, sum(s["wall_seconds"] for s in sessions))
 
 
-def run_ppo(job: Job) -> list[dict]:
-    """Stable-Baselines3 PPO on the Gymnasium environment, every episode logged."""
+def run_baseline(job: Job) -> list[dict]:
+    """The job's baseline (PPO, RecurrentPPO) on the Gymnasium environment, with the
+    library's defaults; every episode logged."""
+    import importlib
+
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.utils import set_random_seed
 
@@ -203,7 +214,9 @@ def run_ppo(job: Job) -> list[dict]:
     log = EpisodeEnds(env)
     env = Monitor(log)
     set_random_seed(agent_seed % 2**32)
-    model = PPO("MlpPolicy", env, verbose=0, device="cpu")
+    baseline = BASELINES[job.agent]
+    algorithm = getattr(importlib.import_module(baseline.module), baseline.algorithm)
+    model = algorithm(baseline.policy, env, verbose=0, device="cpu")
     model.learn(total_timesteps=job.env_steps)
     lengths = env.get_episode_lengths()
     return [{"episode": i + 1, "steps": steps, SUCCESS: success, "env_steps": total}
@@ -228,13 +241,13 @@ class EpisodeEnds(gymnasium.Wrapper):
 
 
 def run_job(job: Job) -> RunLog:
-    """Run one PPO job in this process; the episodes are cut at the budget."""
+    """Run one baseline job in this process; the episodes are cut at the budget."""
     from chaos_mj.training.run_lock import RunLock
 
     job.run_dir.mkdir(parents=True, exist_ok=True)
     with RunLock(job.run_dir):  # one writer, as in the actor-critics' run directories
         start = time.perf_counter()
-        episodes = run_ppo(job)
+        episodes = run_baseline(job)
         wall = time.perf_counter() - start
         episodes = [row for row in episodes if row["env_steps"] <= job.env_steps]
         write_episodes(job.run_dir / "episodes.csv", episodes)
@@ -251,17 +264,16 @@ def write_episodes(path: Path, episodes: list[dict]) -> None:
 
 
 def run_all(jobs: list[Job], workers: int) -> list[RunLog]:
-    """Every job, `workers` at a time: PPO first (the slowest), then the actor-critics on
-    the sweep's runner. Logs in job order."""
-    ppo = [job for job in jobs if job.agent == "ppo"]
-    logs = run_ppo_jobs(ppo, workers) + run_actor_critics(
-        [job for job in jobs if job.agent != "ppo"], workers)
+    """Every job, `workers` at a time: the baselines first (the slowest), then the
+    actor-critics on the sweep's runner. Logs in job order."""
+    logs = run_baseline_jobs([job for job in jobs if job.is_baseline], workers) + run_actor_critics(
+        [job for job in jobs if not job.is_baseline], workers)
     by_dir = {log.job.run_dir: log for log in logs}  # one run directory per job
     return [by_dir[job.run_dir] for job in jobs]
 
 
-def run_ppo_jobs(jobs: list[Job], workers: int) -> list[RunLog]:
-    """PPO in its own process pool: it is Stable-Baselines3's, not a chaos_mj run directory
+def run_baseline_jobs(jobs: list[Job], workers: int) -> list[RunLog]:
+    """The baselines in their own process pool: each is the library's, not a chaos_mj run directory
     (no RunConfig, checkpoints or metrics.csv), so the sweep's runner cannot run it; each
     run starts afresh. Spawned processes (torch stays per process); a pool that fails
     loudly: a worker that dies raises BrokenProcessPool instead of hanging; one whose
@@ -403,8 +415,8 @@ def setting_text(jobs: list[Job], workers: int) -> str:
     """The learners' settings and the parallelism, as the report states them."""
     settings = {}
     for job in jobs:
-        if job.agent == "ppo":
-            settings["ppo"] = "PPO with Stable-Baselines3's defaults"
+        if job.is_baseline:
+            settings[job.agent] = BASELINES[job.agent].setting
         else:
             settings[job.agent] = f"{job.agent} preset `{job.config.preset}`" + "".join(
                 f", {name}={value}" for name, value in job.config.agent_options.items())
@@ -417,13 +429,13 @@ def run_comparison(jobs: list[Job], out: Path, workers: int, command: str) -> st
     """Run every job (`run_all`) and write OUT/compare.md (returned), compare.csv and
     compare.png; `command` is the command line the report names. Failed runs raise
     `RunsFailed` before any table is written."""
-    if any(job.agent == "ppo" for job in jobs):
-        try:
-            import stable_baselines3  # noqa: F401
-        except ImportError:
-            raise UserError("PPO needs Stable-Baselines3: pip install torch (CPU build) then "
-                            "pip install 'chaos-mj[baselines]'; or pass --agents chaotic,noise"
-                            ) from None
+    import importlib.util
+
+    for agent in dict.fromkeys(job.agent for job in jobs if job.is_baseline):
+        module = BASELINES[agent].module
+        if importlib.util.find_spec(module) is None:
+            raise UserError(f"{agent} needs {module}: {INSTALL}; or pass --agents "
+                            "without it, e.g. chaotic,noise")
     env_steps = jobs[0].env_steps
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
