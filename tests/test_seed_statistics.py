@@ -141,3 +141,27 @@ def test_evaluate_takes_a_run_directory_and_workers_score_as_one_process(run, tm
     assert {**alone, "run": in_sweep["run"], "configuration": "tiny"} == in_sweep
     assert evaluate_runs([lone, sweep_out], layouts=2, workers=2) == [alone, in_sweep]
     assert "### my-run" in table([alone]) and "| 0 | never |" in table([alone])
+
+
+def test_the_frozen_target_of_the_counts_is_a_choice(capsys, tmp_path):
+    """The variants' table counts seeds at a frozen success of 0.9, the ten-seed one at 0.95."""
+    from chaos_mj.experiments.evaluate import table
+
+    rows = [{"configuration": "pair", "seed": seed, "agent_options": {}, "task_options": {},
+             "to_0.9": 100, "env_steps_to_0.9": 5000, "last_success": 0.95, "last_steps": 150,
+             "frozen": frozen} for seed, frozen in enumerate((0.99, 0.93, 0.91, 0.40))]
+    assert "frozen success >= 0.95: 1 of 4" in table(rows)
+    assert "frozen success >= 0.9: 3 of 4" in table(rows, frozen_target=0.9)
+    assert main(["evaluate", str(tmp_path), "--frozen-target", "1.5"]) == 2
+    assert one_error_line(capsys, "--frozen-target must be within [0, 1], got 1.5")
+
+
+def test_the_frozen_failures_study_lists_what_evaluate_counts(run):
+    """scripts/studies/frozen_failures.py replays evaluate's frozen layouts: its misses are
+    1 - the frozen success, each with where it started and ended."""
+    from conftest import load_study
+
+    missed = load_study("frozen_failures").failures(run, 4)
+    assert len(missed) == round(4 * (1 - frozen_score(run, 4).success))
+    for row in missed:
+        assert row["steps"] == 60 and max(map(abs, row["end"])) < 10 and row["ground"] >= 0

@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from chaos_mj.errors import UserError
+
 NAME = "evaluate"
 HELP = ("score every run of sweep outputs or run directories: frozen success on fresh layouts, "
         "episodes to 0.9, last-500 steps, exponents over the checkpoints")
@@ -24,6 +26,8 @@ def add_arguments(parser):
                         help="cut every run to its first N episodes (a checkpoint of each)")
     parser.add_argument("--workers", type=int, default=2,
                         help="runs scored at once, one process each (default 2)")
+    parser.add_argument("--frozen-target", type=float, default=0.95, metavar="P",
+                        help="the frozen success a seed's count needs (default 0.95)")
     parser.add_argument("--json", type=Path, metavar="FILE",
                         help="also write every run's numbers here")
 
@@ -32,11 +36,13 @@ def run(args) -> int:
     from chaos_mj.experiments.evaluate import evaluate_runs, table
     from chaos_mj.paths import check_writable
 
+    if not 0.0 <= args.frozen_target <= 1.0:
+        raise UserError(f"--frozen-target must be within [0, 1], got {args.frozen_target:g}")
     if args.json:  # before the scoring, which takes minutes
         check_writable(args.json, "--json")
     rows = evaluate_runs(args.dirs, layouts=args.layouts, lyapunov_every=args.lyapunov_every,
                          episodes=args.episodes, workers=args.workers)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1) + "\n")
-    print(table(rows))
+    print(table(rows, frozen_target=args.frozen_target))
     return 0

@@ -18,8 +18,9 @@ checkpoint of episode N, so that runs of different lengths compare at the same p
   can be read off: its lowest value over those checkpoints.
 
 Per configuration the table counts the seeds meeting each target of a learned seed (0.9
-within the run, last-500 mean steps <= 200, frozen success >= 0.95) and gives every seed's
-numbers: all seeds, none left out.
+within the run, last-500 mean steps <= 200, frozen success >= 0.95, or another frozen target:
+`table(rows, frozen_target=0.9)`, ``--frozen-target 0.9``) and gives every seed's numbers:
+all seeds, none left out.
 """
 
 from __future__ import annotations
@@ -113,8 +114,9 @@ def evaluate_runs(paths, layouts: int = 200, lyapunov_every: int = 0,
         return pool.starmap(evaluate_run, jobs, chunksize=1)
 
 
-def table(rows: list[dict]) -> str:
-    """Markdown: per configuration, a line per seed and the counts."""
+def table(rows: list[dict], frozen_target: float = FROZEN_TARGET) -> str:
+    """Markdown: per configuration, a line per seed and the counts (frozen success counted
+    against `frozen_target`)."""
     lines = []
     by_config: dict[str, list[dict]] = {}
     for row in rows:
@@ -142,10 +144,10 @@ def table(rows: list[dict]) -> str:
         n = len(group)
         reached = sum(r["to_0.9"] is not None for r in group)
         short = sum(r["last_steps"] <= STEPS_TARGET for r in group)
-        frozen = sum(r["frozen"] >= FROZEN_TARGET for r in group)
+        frozen = sum(r["frozen"] >= frozen_target for r in group)
         steps = [r["env_steps_to_0.9"] for r in group if r["env_steps_to_0.9"]]
         lines += ["", f"- reached 0.9: {reached} of {n}; last-{LAST} mean steps <= "
-                      f"{STEPS_TARGET}: {short} of {n}; frozen success >= {FROZEN_TARGET}: "
+                      f"{STEPS_TARGET}: {short} of {n}; frozen success >= {frozen_target:g}: "
                       f"{frozen} of {n}; env steps to 0.9, median of those that got there: "
                       f"{int(np.median(steps)) if steps else '-'}"]
     return "\n".join(lines)
