@@ -36,18 +36,25 @@ class FrozenScore:
         return dataclasses.asdict(self)
 
 
+def frozen_episodes(loaded, layouts: int = 200, task_options: dict | None = None,
+                    seed: int = FRESH_LAYOUT_SEED):
+    """Roll the loaded policy (`training.load_agent`'s) out with learn=False on `layouts`
+    random layouts of its run's task, with `task_options` on top of the run's own (None: the
+    run's task as trained); yields each episode's stats and the env as that episode left it
+    (where the robot ended, the layout it began from)."""
+    env = make_env(loaded.run_config, task_options)
+    env.task.random.seed(seed)
+    for _ in range(layouts):
+        yield run_episode(env, loaded.agent, learn=False), env
+
+
 def frozen_score(checkpoint: str | os.PathLike, layouts: int = 200,
                  task_options: dict | None = None, seed: int = FRESH_LAYOUT_SEED) -> FrozenScore:
     """Roll the policy of `checkpoint` (a checkpoint file or a run directory: its latest)
-    out with learn=False on `layouts` random layouts of its run's task, with `task_options`
-    on top of the run's own (None: the run's task as trained)."""
+    out frozen (`frozen_episodes`) and score it."""
     loaded = load_agent(checkpoint)
-    config = loaded.run_config
-    env = make_env(config, task_options)
-    env.task.random.seed(seed)
     reached = steps = 0
-    for _ in range(layouts):
-        stats = run_episode(env, loaded.agent, learn=False)
+    for stats, _ in frozen_episodes(loaded, layouts, task_options, seed):
         reached += bool(stats.success)
         steps += stats.steps
     return FrozenScore(layouts, reached / layouts, steps / layouts, loaded.episode)

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 from chaos_mj.errors import UserError
+from chaos_mj.experiments.evaluate import FROZEN_TARGET
 
 NAME = "evaluate"
 HELP = ("score every run of sweep outputs or run directories: frozen success on fresh layouts, "
@@ -26,8 +27,8 @@ def add_arguments(parser):
                         help="cut every run to its first N episodes (a checkpoint of each)")
     parser.add_argument("--workers", type=int, default=2,
                         help="runs scored at once, one process each (default 2)")
-    parser.add_argument("--frozen-target", type=float, default=0.95, metavar="P",
-                        help="the frozen success a seed's count needs (default 0.95)")
+    parser.add_argument("--frozen-target", type=float, default=FROZEN_TARGET, metavar="P",
+                        help=f"the frozen success a seed's count needs (default {FROZEN_TARGET:g})")
     parser.add_argument("--json", type=Path, metavar="FILE",
                         help="also write every run's numbers here")
 

@@ -3,7 +3,7 @@
     python scripts/studies/frozen_failures.py RUN [--layouts 100]
 
 Rolls the run's latest checkpoint out frozen (learn=False) on the same fresh layouts as
-`chaos-mj evaluate` (`chaos_mj.analysis.frozen.FRESH_LAYOUT_SEED`), so its count of failures
+`chaos-mj evaluate` (`chaos_mj.analysis.frozen.frozen_episodes`, which its score uses), so its count of failures
 is 1 - the frozen success that evaluate reports for the run. For each failed episode it
 prints where the robot started and ended, the terrain's height under it at the end (0: the
 floor) and whether it ended against the obstacle: a policy stuck on the terrain, at the
@@ -14,19 +14,14 @@ from __future__ import annotations
 
 import argparse
 
-from chaos_mj.analysis.frozen import FRESH_LAYOUT_SEED
-from chaos_mj.training import load_agent, make_env
-from chaos_mj.training.episode import run_episode
+from chaos_mj.analysis.frozen import frozen_episodes
+from chaos_mj.training import load_agent
 
 
 def failures(run, layouts: int = 100) -> list[dict]:
     """The frozen episodes of `run` (a run directory or a checkpoint) that missed the goal."""
-    loaded = load_agent(run)
-    env = make_env(loaded.run_config)
-    env.task.random.seed(FRESH_LAYOUT_SEED)
     missed = []
-    for episode in range(layouts):
-        stats = run_episode(env, loaded.agent, learn=False)
+    for episode, (stats, env) in enumerate(frozen_episodes(load_agent(run), layouts)):
         if stats.success:
             continue
         physics, start = env.physics, env.task.last_layout
