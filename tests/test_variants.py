@@ -14,6 +14,7 @@ from chaos_mj import assets, tasks
 from chaos_mj.cli import main
 from chaos_mj.tasks import paths
 from chaos_mj.tasks.base import Layout
+from conftest import load_study
 
 TWO = assets.DEFAULT_ROBOT_XML.read_text()
 
@@ -193,15 +194,18 @@ def test_heights_obstacles_are_told_apart_by_the_rings_and_all_count_as_contact(
                      sensor_elevations=[0, 15, -15])
     far = (8.5, -8.5)
     rings = {}
-    # facing each fixed obstacle from 1.2 m: the low block (-4, 2), the bar (4, 2), the pillar
-    for name, xy in (("block", (-4.0, 0.9)), ("bar", (4.0, 1.3)), ("pillar", (0.0, -4.6))):
+    # facing north towards each fixed obstacle's near face (about 0.5 m away for the block and
+    # the bar, which lie end-on to the goal; 1.2 m for the pillar): the low block (-4, 2), the
+    # bar (4, 2), the pillar (0, -3)
+    starts = {"block": (-4.0, 0.9), "bar": (4.0, 1.3), "pillar": (0.0, -4.6)}
+    for name, xy in starts.items():
         env.task.fixed_layout = Layout(xy, math.pi / 2, far)
         obstacle = env.reset().observation["obstacle"].reshape(3, 72)
         ahead = obstacle[:, [70, 71, 0, 1, 2]]  # cell 0 is on the heading
         rings[name] = tuple(bool(ahead[r].max() > 0) for r in range(3))
     assert rings == {"block": (False, False, True), "bar": (False, True, False),
                      "pillar": (True, True, True)}
-    for xy in ((-4.0, 1.4), (4.0, 1.85)):  # driving into the block and under the bar
+    for xy in (starts["block"], starts["bar"]):  # driving into the block and under the bar
         env.task.fixed_layout = Layout(xy, math.pi / 2, far)
         env.reset()
         touched = False
@@ -209,6 +213,20 @@ def test_heights_obstacles_are_told_apart_by_the_rings_and_all_count_as_contact(
             ts = env.step([0.5, 0.5])
             touched |= env.task.touching_obstacle
         assert touched and ts.reward is not None
+
+
+@pytest.mark.parametrize("x", [-6.0, 6.0])
+def test_the_heights_block_and_bar_lie_end_on_to_the_goal(x):
+    """From (-6, -4) and (6, -4) the straight line to the goal at (0, 8) crosses y = 2 at
+    x = -3 and 3, inside the block's and the bar's old spans across the field (x -5.2..-2.8 and
+    2.5..5.5), where a goal-seeking driver stopped against them on 33 of 100 layouts. End-on
+    to the goal, they leave these lines clear."""
+    env = tasks.load("reach_avoid", seed=0, robot="four_wheeled", scene="heights",
+                     sensor_elevations=[0, 15, -15])
+    env.task.fixed_layout = Layout((x, -4.0), math.atan2(12.0, -x), (8.5, -8.5))
+    reached, steps, _, _ = load_study("terrain_reach").drive(env)
+    assert reached, f"four_wheeled from ({x}, -4) stopped short of the goal"
+    assert steps < 120
 
 
 def test_tipping_over_ends_the_episode_with_a_flag():

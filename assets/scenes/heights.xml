@@ -5,7 +5,11 @@ a low block 0.3 m tall at (-4, 2), below a 0.5 m sensor's horizontal ring; a bar
 from 0.58 to 0.82 m at (4, 2), above that ring (the four_wheeled robot's mast hits it; the
 two_wheeled robot, 0.32 m tall, passes under); a pillar 1.5 m tall at (0, -3), which every
 ring sees. Rings at -15 and +15 degrees (sensor_elevations=[0, 15, -15]) see the block and
-the bar from about 0.8-1.9 m and 0.3-1.2 m. Otherwise as assets/scenes/arena.xml. -->
+the bar from about 0.8-1.9 m and 0.3-1.2 m. The block and the bar lie end-on to the goal (their
+long axes point at (0, 8)), so that they stand in the straight way from a start to the goal no
+more often than the moving obstacle does: set across it, they walled off the field's south
+from the goal (a goal-seeking driver, scripts/studies/terrain_reach.py, reached 67 of 100
+layouts, against 88 end-on and 94 in the arena). Otherwise as assets/scenes/arena.xml. -->
 <mujoco model="reach_avoid_heights">
   <include file="two_wheeled.xml"/>
   <compiler angle="radian"/>
@@ -46,8 +50,8 @@ the bar from about 0.8-1.9 m and 0.3-1.2 m. Otherwise as assets/scenes/arena.xml
     <geom name="wall_east" class="wall" pos="10.1 0 0.3" size="0.1 10 0.3"/>
     <geom name="wall_west" class="wall" pos="-10.1 0 0.3" size="0.1 10 0.3"/>
 
-    <geom name="low_block" class="fixed_obstacle" type="box" pos="-4 2 0.15" size="1.2 0.3 0.15"/>
-    <geom name="overhead_bar" class="fixed_obstacle" type="box" pos="4 2 0.7" size="1.5 0.1 0.12"/>
+    <geom name="low_block" class="fixed_obstacle" type="box" pos="-4 2 0.15" euler="0 0 0.9828" size="1.2 0.3 0.15"/>
+    <geom name="overhead_bar" class="fixed_obstacle" type="box" pos="4 2 0.7" euler="0 0 2.1588" size="1.5 0.1 0.12"/>
     <geom name="pillar" class="fixed_obstacle" type="cylinder" pos="0 -3 0.75" size="0.4 0.75"/>
 
     <body name="goal" mocap="true" pos="0 8 0">
