@@ -88,6 +88,7 @@ class ReachAvoid(ChaosTask):
             self.EPISODE_FACTS = self.EPISODE_FACTS + self._path.EXTRA_FACTS
         self._changes = changes.build(config)
         self._goal_drive_floor = config.goal_drive_floor
+        self._merge_rings = config.merge_rings and len(config.elevations()) > 1
 
     # Set-up that needs the model and data, done once per physics: the per-step code below
     # then reads raw MuJoCo arrays, because it runs on every control step of every episode.
@@ -144,7 +145,7 @@ class ReachAvoid(ChaosTask):
                                   maximum=[ACTION_LIMIT] * 2, name="wheel_commands")
 
     def observation_spec(self, physics):
-        n = self.config.n_cells * len(self.config.elevations())  # ring-major
+        n = self.config.n_cells * self.config.observed_rings()  # ring-major
         return collections.OrderedDict(
             # a lone far cell scaled up by goal_drive_floor can read up to the floor itself
             goal=specs.BoundedArray((n,), np.float64, 0.0,
@@ -227,6 +228,8 @@ class ReachAvoid(ChaosTask):
 
     def get_observation(self, physics: Physics):
         cells = self._sensors.read()  # a fresh array every step: scaled in place
+        if self._merge_rings:  # cell k: the largest of the rings' cell-k values
+            cells = cells.reshape(len(cells), -1, self.config.n_cells).max(axis=1)
         goal, obstacle = cells[0], cells[1]  # (indexing: unpacking an array costs 3 times as much)
         if self._goal_drive_floor > 0:
             raise_to_floor(goal, self._goal_drive_floor)

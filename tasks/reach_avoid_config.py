@@ -69,7 +69,13 @@ class ReachAvoidConfig:
     """Older name of ``robot`` for a path (kept so earlier runs load); None: use ``robot``."""
     sensor_elevations: tuple[float, ...] = (0.0,)
     """Elevation (degrees, up positive) of each ring of rays per sensor, in the sensor's
-    frame; the observation is len(sensor_elevations) x n_cells per sensor, ring-major."""
+    frame; the observation is len(sensor_elevations) x n_cells per sensor, ring-major
+    (``merge_rings``: n_cells)."""
+    merge_rings: bool = False
+    """If True, each sensor's rings are folded into one: cell k reads the largest of its
+    rings' cell-k values, the nearest thing seen at that bearing at any elevation (a 2.5-D
+    scan), so the networks get one ring's n_cells inputs per sensor however many rings see.
+    False: the rings side by side, ring-major."""
     sensor_frame: str | None = None
     """"heading": rays turn with the robot's heading only (horizontal rings; the paper's
     sensor, exact for the flat arena); "site": rays are cast in the sensor site's full 3-D
@@ -176,7 +182,8 @@ class ReachAvoidConfig:
             if getattr(self, name) not in (None, *allowed):
                 raise TaskError(f"reach_avoid option {name} must be one of "
                                 f"{', '.join(allowed)}, got {getattr(self, name)!r}")
-        for name in ("swap_wheels", "reverse_left_wheel", "mirror_sensors", "swap_sensors"):
+        for name in ("merge_rings", "swap_wheels", "reverse_left_wheel", "mirror_sensors",
+                     "swap_sensors"):
             if not isinstance(getattr(self, name), bool):
                 raise TaskError(f"reach_avoid option {name} must be true or false, "
                                 f"got {getattr(self, name)!r}")
@@ -224,6 +231,10 @@ class ReachAvoidConfig:
 
     def elevations(self) -> tuple[float, ...]:
         return tuple(self.sensor_elevations)
+
+    def observed_rings(self) -> int:
+        """Rings per sensor in the observation: 1 when ``merge_rings`` folds them."""
+        return 1 if self.merge_rings else len(self.sensor_elevations)
 
 
 # Options whose default has changed since runs were first recorded, each at the value that

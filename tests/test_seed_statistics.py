@@ -161,7 +161,12 @@ def test_the_frozen_failures_study_lists_what_evaluate_counts(run):
     1 - the frozen success, each with where it started and ended."""
     from conftest import load_study
 
-    missed = load_study("frozen_failures").failures(run, 4)
+    study = load_study("frozen_failures")
+    missed = study.failures(run, 4)
     assert len(missed) == round(4 * (1 - frozen_score(run, 4).success))
     for row in missed:
         assert row["steps"] == 60 and max(map(abs, row["end"])) < 10 and row["ground"] >= 0
+    # --driver drives each missed layout on an env of its own: the frozen rollouts are untouched
+    driven = study.failures(run, 4, driver=True)
+    assert [{k: v for k, v in row.items() if k != "driver_reached"} for row in driven] == missed
+    assert all(isinstance(row["driver_reached"], bool) for row in driven)

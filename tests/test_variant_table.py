@@ -29,7 +29,9 @@ def test_the_table_lists_every_offered_pair_and_every_shipped_robot():
     assert {scene for _, scene in listed} | {"arena"} == set(variants.scene_names())
     heights = [c for c in json.loads(TABLE.read_text())["configs"]
                if c["task_options"]["scene"] == "heights"]
-    assert all(c["task_options"]["sensor_elevations"] == [0, 15, -15] for c in heights)
+    # three rings folded into one 2.5-D scan per sensor: 144 inputs, as on the arena
+    assert all(c["task_options"]["sensor_elevations"] == [0, 15, -15]
+               and c["task_options"]["merge_rings"] is True for c in heights)
 
 
 def test_the_documented_sequence_runs_on_a_tiny_budget(tmp_path, capsys):

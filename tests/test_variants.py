@@ -215,6 +215,28 @@ def test_heights_obstacles_are_told_apart_by_the_rings_and_all_count_as_contact(
         assert touched and ts.reward is not None
 
 
+def test_merged_rings_give_one_ring_that_sees_at_every_height():
+    """merge_rings folds the three rings into one of 72 cells, each the largest of its rings'
+    values: the block (seen only by the -15 degree ring) and the bar (only by +15) both show
+    ahead, as in the stacked observation's maximum (goal_drive_floor 0: the floor scales the
+    goal's cells after the folding)."""
+    options = dict(seed=0, robot="four_wheeled", scene="heights", sensor_elevations=[0, 15, -15],
+                   goal_drive_floor=0)
+    stacked = tasks.load("reach_avoid", **options)
+    merged = tasks.load("reach_avoid", merge_rings=True, **options)
+    assert merged.observation_spec()["obstacle"].shape == (72,)
+    for xy in ((-4.0, 0.9), (4.0, 1.3)):  # facing the block, then the bar
+        for env in (stacked, merged):
+            env.task.fixed_layout = Layout(xy, math.pi / 2, (8.5, -8.5))
+        stacked.reset()
+        assert merged.reset().observation["obstacle"][[70, 71, 0, 1, 2]].max() > 0
+        for _ in range(5):
+            rings = stacked.step([0.3, 0.5]).observation
+            folded = merged.step([0.3, 0.5]).observation
+            for name in ("goal", "obstacle"):
+                np.testing.assert_array_equal(folded[name], rings[name].reshape(3, 72).max(0))
+
+
 @pytest.mark.parametrize("x", [-6.0, 6.0])
 def test_the_heights_block_and_bar_lie_end_on_to_the_goal(x):
     """From (-6, -4) and (6, -4) the straight line to the goal at (0, 8) crosses y = 2 at

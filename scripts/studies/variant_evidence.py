@@ -25,7 +25,8 @@ import numpy as np
 VARIANTS = {
     "four_wheeled": {"robot": "four_wheeled"},
     "terrain": {"scene": "terrain"},
-    "heights": {"robot": "four_wheeled", "scene": "heights", "sensor_elevations": [0, 15, -15]},
+    "heights": {"robot": "four_wheeled", "scene": "heights", "sensor_elevations": [0, 15, -15],
+                "merge_rings": True},
     "terrain_four_wheeled": {"robot": "four_wheeled", "scene": "terrain"},
 }
 """Variant name -> task options of reach_avoid (each a real 3-D case; docs/variants.md)."""
