@@ -186,3 +186,49 @@ def test_compare_takes_any_task(tmp_path, capsys):
                  "--out", str(tmp_path / "bad")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown task 'no_such_task'" in err[0]
+
+
+def test_a_baselines_episodes_record_the_task_facts_as_a_run_does():
+    """EpisodeEnds counts a counted fact over an episode's steps and keeps the others' value
+    after the last step, each episode afresh: the numbers a run's metrics.csv holds."""
+    import gymnasium
+
+    from chaos_mj import tasks
+    from chaos_mj.training import RunConfig, make_env
+
+    facts = tuple(fact for fact in make_env(RunConfig(task="rooms")).task.EPISODE_FACTS
+                  if not fact.success)
+    assert [fact.column for fact in facts] == ["pressed", "passed", "wall_steps"]
+    env = gymnasium.make(tasks.GYM_ENV_ID, task="rooms", seed=3, time_limit_steps=80)
+    log = compare_module.EpisodeEnds(env, facts)
+    expected = []
+    for action in ([0.5, 0.5], [0.5, 0.3]):  # straight into a wall, then a wide circle
+        log.reset()
+        wall_steps, done = 0, False
+        while not done:
+            _, _, terminated, truncated, info = log.step(np.array(action))
+            wall_steps += info["step_facts"]["wall_steps"]
+            done = terminated or truncated
+        expected.append({"pressed": int(info["step_facts"]["pressed"]),
+                         "passed": int(info["step_facts"]["passed"]), "wall_steps": wall_steps})
+    assert log.facts == expected
+    assert expected[0]["wall_steps"] > 0  # the straight drive met a wall
+
+
+def test_compare_reports_the_task_facts_of_every_learner(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    stdout = run_compare(tmp_path, "chaotic,ppo", env_steps=400, seeds="1", workers="1",
+                         flags=["--task", "rooms", "--task-option", "time_limit_steps=100"])
+    for agent in ("chaotic", "ppo"):
+        episodes = read_rows(tmp_path / "runs" / f"{agent}-seed0" / "episodes.csv")
+        assert list(episodes[0])[4:] == ["pressed", "passed", "wall_steps"] and len(episodes) == 4
+    chaotic_metrics = read_rows(tmp_path / "runs" / "chaotic-seed0" / "metrics.csv")
+    chaotic_episodes = read_rows(tmp_path / "runs" / "chaotic-seed0" / "episodes.csv")
+    assert ([row["wall_steps"] for row in chaotic_episodes]
+            == [row["wall_steps"] for row in chaotic_metrics])
+    rows = read_rows(tmp_path / "compare.csv")
+    for row, agent in zip(rows, ("chaotic", "ppo")):
+        episodes = read_rows(tmp_path / "runs" / f"{agent}-seed0" / "episodes.csv")
+        assert float(row["wall_steps_last100"]) == pytest.approx(
+            np.mean([int(e["wall_steps"]) for e in episodes]))
+    assert "| button pressed (share, last 100) | through door (share, last 100) |" in stdout

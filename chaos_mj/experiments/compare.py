@@ -19,6 +19,9 @@ when the command runs again, an interrupted one resumed. Writes to OUT:
 
 Metrics, over the episodes that ended within the budget: success rate and mean steps per
 episode (a failure counts its full length, time_limit_steps) over the last 100 episodes;
+the task's other episode facts over the same episodes, for every learner alike (rooms: the
+share that pressed the button and went through the door, the steps touching a wall), which
+say where a learner that does not succeed stops;
 environment steps when the 100-episode success rate first reaches 0.9 (the sweep's
 `episodes_to_success`, the one definition); wall time of the run (the actor-critics: their
 training sessions, from timing.json; a baseline: the whole job).
@@ -64,7 +67,8 @@ AGENTS = (*learners.LEARNERS, *BASELINES)
 SUCCESS = "success"
 """A run's episodes' column of the task's success fact (compare's own name for it)."""
 EPISODE_COLUMNS = ("episode", "steps", SUCCESS, "env_steps")
-"""The columns of every run's ``episodes.csv`` and of `RunLog.episodes`."""
+"""The first columns of every run's ``episodes.csv`` and of `RunLog.episodes`; the task's
+other facts (`Job.facts`) follow."""
 _LOOKS = {"chaotic": ("tab:red", "chaotic (ChNN, causality traces)"),
           "noise": ("tab:blue", "noise actor-critic (Fig. 4a)"),
           "td3_cbrl": ("tab:purple", "TD3-CBRL (chaotic reservoir, TD3 readout)"),
@@ -89,6 +93,9 @@ class Job:
     """Environment steps to train for."""
     run_dir: Path
     """Where the run writes its own files."""
+    facts: tuple = ()
+    """The task's episode facts besides its success (`tasks.base.Fact`, task order): columns
+    of the run's episodes, a counted one as its steps, the others 0 or 1."""
 
     @property
     def agent(self) -> str:
@@ -138,7 +145,8 @@ def make_jobs(agents, seeds, env_steps: int, out: Path, presets: dict | None = N
     presets, agent_options = presets or {}, agent_options or {}
     task_options = dict(task_options or {})
     task = tasks.canonical_name(task)
-    make_env(RunConfig(task=task, task_options=task_options))  # bad ones fail here, not in a worker
+    env = make_env(RunConfig(task=task, task_options=task_options))  # bad ones fail here, not in a worker
+    facts = tuple(fact for fact in env.task.EPISODE_FACTS if not fact.success)
     configs = {agent: RunConfig(task=task, agent=agent,
                                 preset=presets.get(agent, "default"),
                                 agent_options=dict(agent_options.get(agent, {})),
@@ -148,7 +156,7 @@ def make_jobs(agents, seeds, env_steps: int, out: Path, presets: dict | None = N
         if config.agent not in BASELINES:  # a baseline is the library's, no registered learner
             config.validate()
     return [Job(dataclasses.replace(configs[agent], seed=seed), env_steps,
-                Path(out) / "runs" / f"{agent}-seed{seed}")
+                Path(out) / "runs" / f"{agent}-seed{seed}", facts)
             for agent in sorted(agents, key=lambda a: a not in BASELINES) for seed in seeds]
 
 
@@ -185,9 +193,10 @@ def actor_critic_log(job: Job) -> RunLog:
     # The task's success fact, as the run recorded it.
     successes = success_flags(metrics, run.success_column())
     rows = [{"episode": row["episode"], "steps": row["steps"], SUCCESS: succeeded,
-             "env_steps": row["env_steps"]} for row, succeeded in zip(metrics, successes)]
+             "env_steps": row["env_steps"], **{fact.column: int(row[fact.column]) for fact in job.facts}}
+            for row, succeeded in zip(metrics, successes)]
     episodes = [row for row in rows if row["env_steps"] <= job.env_steps]
-    write_episodes(job.run_dir / "episodes.csv", episodes)
+    write_episodes(job.run_dir / "episodes.csv", episodes, job.facts)
     sessions = json.loads((job.run_dir / "timing.json").read_text())["sessions"]
     return RunLog(job, episodes, sum(s["wall_seconds"] for s in sessions))
 
@@ -211,7 +220,7 @@ def run_baseline(job: Job) -> list[dict]:
     env = gymnasium.make(tasks.GYM_ENV_ID, task=job.config.task, seed=task_seed,
                          **job.config.task_options)
     env = gymnasium.wrappers.RescaleAction(env, -1.0, 1.0)
-    log = EpisodeEnds(env)
+    log = EpisodeEnds(env, job.facts)
     env = Monitor(log)
     set_random_seed(agent_seed % 2**32)
     baseline = BASELINES[job.agent]
@@ -219,24 +228,41 @@ def run_baseline(job: Job) -> list[dict]:
     model = algorithm(baseline.policy, env, verbose=0, device="cpu")
     model.learn(total_timesteps=job.env_steps)
     lengths = env.get_episode_lengths()
-    return [{"episode": i + 1, "steps": steps, SUCCESS: success, "env_steps": total}
-            for i, (steps, success, total) in enumerate(
-                zip(lengths, log.successes, np.cumsum(lengths).tolist()))]
+    return [{"episode": i + 1, "steps": steps, SUCCESS: success, "env_steps": total, **facts}
+            for i, (steps, success, facts, total) in enumerate(
+                zip(lengths, log.successes, log.facts, np.cumsum(lengths).tolist()))]
 
 
 class EpisodeEnds(gymnasium.Wrapper):
     """Records, for every finished episode, the task's success fact at its end (a variant
     also terminates when its robot tips over, so termination alone is not success): the
-    environment's ``info["is_success"]`` (`chaos_mj.tasks.gym_env`)."""
+    environment's ``info["is_success"]`` (`chaos_mj.tasks.gym_env`); and ``facts``, the
+    task's other facts as a run's metrics.csv counts them (`chaos_mj.training.episode`): a
+    counted fact as the steps on which it held, the others as their value after the last
+    step, from each step's ``info["step_facts"]``."""
 
-    def __init__(self, env: gymnasium.Env):
+    def __init__(self, env: gymnasium.Env, facts: tuple = ()):
         super().__init__(env)
+        self.fact_specs = facts
         self.successes: list[bool] = []
+        self.facts: list[dict] = []
+        self._counts = dict.fromkeys((fact.column for fact in facts), 0)
+
+    def reset(self, **kwargs):
+        self._counts = dict.fromkeys(self._counts, 0)
+        return self.env.reset(**kwargs)
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
+        held = info["step_facts"] if self.fact_specs else {}
+        for fact in self.fact_specs:
+            if fact.counted:
+                self._counts[fact.column] += held[fact.column]
         if terminated or truncated:
             self.successes.append(bool(info.get("is_success", False)))
+            self.facts.append({fact.column: int(self._counts[fact.column] if fact.counted
+                                                else held[fact.column])
+                               for fact in self.fact_specs})
         return obs, reward, terminated, truncated, info
 
 
@@ -250,15 +276,15 @@ def run_job(job: Job) -> RunLog:
         episodes = run_baseline(job)
         wall = time.perf_counter() - start
         episodes = [row for row in episodes if row["env_steps"] <= job.env_steps]
-        write_episodes(job.run_dir / "episodes.csv", episodes)
+        write_episodes(job.run_dir / "episodes.csv", episodes, job.facts)
     print(f"  done: {job.agent} seed {job.seed}: {len(episodes)} episodes in {wall:.0f} s",
           flush=True)
     return RunLog(job, episodes, wall)
 
 
-def write_episodes(path: Path, episodes: list[dict]) -> None:
+def write_episodes(path: Path, episodes: list[dict], facts: tuple = ()) -> None:
     with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=EPISODE_COLUMNS)
+        writer = csv.DictWriter(f, fieldnames=(*EPISODE_COLUMNS, *(fact.column for fact in facts)))
         writer.writeheader()
         writer.writerows({**row, SUCCESS: int(row[SUCCESS])} for row in episodes)
 
@@ -304,7 +330,12 @@ def steps_to_success(episodes: list[dict]) -> int | None:
 
 
 def summarize_run(log: RunLog) -> dict:
+    """A run's row of compare.csv: its metrics, then each task fact's mean over the last
+    `WINDOW` episodes (``<column>_last100``: a share of the episodes, or steps per episode)."""
     success, steps = final_stats(log.episodes, SUCCESS)
+    recent = log.episodes[-WINDOW:]
+    facts = {fact_key(fact): float(np.mean([row[fact.column] for row in recent])) if recent
+             else float("nan") for fact in log.job.facts}
     return {
         "agent": log.job.agent, "seed": log.job.seed, "episodes": len(log.episodes),
         "env_steps": log.episodes[-1]["env_steps"] if log.episodes else 0,
@@ -312,11 +343,27 @@ def summarize_run(log: RunLog) -> dict:
         "steps_last100": float("nan") if steps is None else steps,
         "env_steps_to_0.9": steps_to_success(log.episodes),
         "wall_time_s": round(log.wall_time, 1),
+        **facts,
     }
 
 
-def summarize_agent(rows: list[dict]) -> dict:
-    """Mean +- sd over seeds; steps to 0.9 as the median over the seeds that got there."""
+def fact_key(fact) -> str:
+    """A fact's column in compare.csv."""
+    return f"{fact.column}_last{WINDOW}"
+
+
+def fact_header(fact) -> str:
+    """A fact's column in the tables: its label, and what its number is."""
+    return f"{fact.label} ({'steps' if fact.counted else 'share'}, last {WINDOW})"
+
+
+def fact_cell(value: float, fact) -> str:
+    return f"{value:.0f}" if fact.counted else f"{value:.2f}"
+
+
+def summarize_agent(rows: list[dict], facts: tuple = ()) -> dict:
+    """Mean +- sd over seeds (the task's facts too); steps to 0.9 as the median over the
+    seeds that got there."""
     def mean_sd(key, digits):
         values = np.array([row[key] for row in rows], dtype=float)
         return f"{values.mean():.{digits}f} ± {values.std():.{digits}f}"
@@ -326,7 +373,8 @@ def summarize_agent(rows: list[dict]) -> dict:
                  else f"not reached (0/{len(rows)} seeds)")
     return {"agent": rows[0]["agent"], "success_last100": mean_sd("success_last100", 2),
             "steps_last100": mean_sd("steps_last100", 0), "env_steps_to_0.9": to_target,
-            "wall_time_s": mean_sd("wall_time_s", 0)}
+            "wall_time_s": mean_sd("wall_time_s", 0),
+            **{fact_key(fact): mean_sd(fact_key(fact), 0 if fact.counted else 2) for fact in facts}}
 
 
 # ---------------------------------------------------------------------------- output
@@ -344,29 +392,37 @@ def markdown_table(header, rows) -> str:
 
 
 def report(runs: list[dict], env_steps: int, command: str, setting: str = "",
-           task: str = "reach_avoid") -> str:
+           task: str = "reach_avoid", facts: tuple = ()) -> str:
+    """compare.md: per learner (mean +- sd over seeds), then per run; `facts` (the jobs'
+    `Job.facts`) add a column each, after the steps."""
     agents = [agent for agent in AGENTS if any(row["agent"] == agent for row in runs)]
-    summary = [summarize_agent([row for row in runs if row["agent"] == agent]) for agent in agents]
+    summary = [summarize_agent([row for row in runs if row["agent"] == agent], facts)
+               for agent in agents]
     per_run = [[row["agent"], row["seed"], row["episodes"], f"{row['env_steps']:,}",
                 f"{row['success_last100']:.2f}", f"{row['steps_last100']:.0f}",
+                *(fact_cell(row[fact_key(fact)], fact) for fact in facts),
                 "—" if row["env_steps_to_0.9"] is None else f"{row['env_steps_to_0.9']:,}",
                 f"{row['wall_time_s']:.0f}"] for row in runs]
+    fact_headers = [fact_header(fact) for fact in facts]
     return "\n\n".join([
         f"# {task}: {env_steps:,} environment steps per run",
         f"`{command}`" + (f"\n\n{setting}" if setting else ""),
-        markdown_table(SUMMARY_HEADER, [[LABELS[s["agent"]], s["success_last100"], s["steps_last100"],
-                                         s["env_steps_to_0.9"], s["wall_time_s"]] for s in summary]),
+        markdown_table((*SUMMARY_HEADER[:3], *fact_headers, *SUMMARY_HEADER[3:]),
+                       [[LABELS[s["agent"]], s["success_last100"], s["steps_last100"],
+                         *(s[fact_key(fact)] for fact in facts),
+                         s["env_steps_to_0.9"], s["wall_time_s"]] for s in summary]),
         "Per run:",
         markdown_table(("learner", "seed", "episodes", "env steps", "success (last 100)",
-                        "steps (last 100)", "env steps to 0.9", "wall time (s)"), per_run),
-        "Steps to goal count a failed episode as its full length (the time limit, 1000 steps). "
+                        "steps (last 100)", *fact_headers, "env steps to 0.9", "wall time (s)"),
+                       per_run),
+        "Steps to goal count a failed episode as its full length (the task's time limit). "
         "Mean ± sd over seeds; env steps to 0.9: the median over the seeds that got there.",
     ]) + "\n"
 
 
-def write_csv(path: Path, runs: list[dict]) -> None:
+def write_csv(path: Path, runs: list[dict], facts: tuple = ()) -> None:
     with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=RUN_COLUMNS)
+        writer = csv.DictWriter(f, fieldnames=(*RUN_COLUMNS, *map(fact_key, facts)))
         writer.writeheader()
         writer.writerows({**row, "env_steps_to_0.9": "" if row["env_steps_to_0.9"] is None
                           else row["env_steps_to_0.9"]} for row in runs)
@@ -444,8 +500,9 @@ def run_comparison(jobs: list[Job], out: Path, workers: int, command: str) -> st
     logs.sort(key=lambda log: (AGENTS.index(log.job.agent), log.job.seed))
     runs = [summarize_run(log) for log in logs]
     task = jobs[0].config.task
-    text = report(runs, env_steps, command, setting_text(jobs, workers), task)
+    facts = jobs[0].facts  # one task and its options for every job
+    text = report(runs, env_steps, command, setting_text(jobs, workers), task, facts)
     (out / "compare.md").write_text(text)
-    write_csv(out / "compare.csv", runs)
+    write_csv(out / "compare.csv", runs, facts)
     plot_curves(out / "compare.png", logs, env_steps, task)
     return text
