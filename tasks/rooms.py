@@ -126,6 +126,11 @@ def _delete(spec, kind: str, names) -> None:
         spec.delete(getattr(spec, kind)(name))
 
 
+def goal_xy(rooms: int) -> tuple[float, float]:
+    """The goal's centre: 1.5 m past the middle of the last room."""
+    return (ROOM * (rooms - 1.5) + 1.5, 0.0)
+
+
 def build_physics(options: Options) -> dm_mujoco.Physics:
     """The scene with the robot in its slot, cut to ``options.rooms`` rooms, the doors in
     the memory variant moved out of the wall sensor's group; the robot contract checked."""
@@ -141,6 +146,9 @@ def build_physics(options: Options) -> dm_mujoco.Physics:
     else:
         _delete(spec, "geom", [f"door_panel_{k}" for k in range(1, options.rooms)])
     spec.geom("goal").size[0] = options.goal_radius
+    # The goal's place is the model's own, so that every reset (mj_resetData puts a mocap
+    # body back where the model has it) shows it where the task tests for it.
+    spec.body("goal").pos = [*goal_xy(options.rooms), 0.0]
     # the top camera over the rooms in use, all of them in a 4:3 frame (fovy 60)
     spec.camera("top").pos = [ROOM * (options.rooms - 2) / 2, 0.0, 5.5 + 2.75 * options.rooms]
     files = model_files(spec, robot_file, SCENE)
@@ -204,9 +212,8 @@ class Rooms(ChaosTask):
         self._buttons = [mocap(f"button_{k}") for k in range(1, self.n_doors + 1)]
         self._pads = [id_of("GEOM", f"pad_{k}") for k in range(1, self.n_doors + 1)]
         self._pad_rgba = model.geom_rgba[self._pads[0]].copy()
-        goal = mocap("goal")
-        data.mocap_pos[goal, :2] = (ROOM * (self.n_doors - 0.5) + 1.5, 0.0)
-        self._goal_xy = data.mocap_pos[goal, :2].copy()
+        self._goal = mocap("goal")
+        self._goal_xy = np.array(goal_xy(self.n_doors + 1))
         robot_geoms = np.array([contract.in_subtree(model, g, robot) for g in range(model.ngeom)])
         self._robot_geoms = robot_geoms
         self._blocking = ~robot_geoms & (model.geom_contype > 0) & \
@@ -293,6 +300,7 @@ class Rooms(ChaosTask):
         self._root_qvel[:] = 0.0
         for door, door_x in zip(self._doors, self._door_x):
             data.mocap_pos[door] = (door_x, 0.0, 0.0)
+        data.mocap_pos[self._goal, :2] = self._goal_xy
         for button, pad, (bx, by) in zip(self._buttons, self._pads, layout.buttons):
             data.mocap_pos[button] = (bx, by, 0.0)
             physics.model.ptr.geom_rgba[pad] = self._pad_rgba

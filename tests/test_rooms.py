@@ -88,6 +88,29 @@ def test_the_same_seed_gives_the_same_trajectory():
     assert not np.array_equal(poses(7), poses(8))
 
 
+@pytest.mark.parametrize("rooms", [2, 3])
+def test_the_goal_is_seen_where_it_is_reached_in_every_episode(rooms):
+    """Each reset puts mocap bodies back where the model has them: the goal the ring sees
+    stays at the place the task tests for reaching it, so the same start gives the same
+    input in the first episode and in a later one."""
+    env = tasks.load("rooms", seed=0, rooms=rooms, time_limit_steps=20)
+    env.task.fixed_layout = BUTTON_SOUTH if rooms == 2 else RoomsLayout(
+        (-4.0, 0.0), 0.0, ((-3.0, -2.0), (3.0, -2.0)))
+    first = env.task.flat_observation(env.reset().observation)
+    for _ in range(5):
+        env.step([0.5, 0.4])
+    later = env.task.flat_observation(env.reset().observation)
+    np.testing.assert_array_equal(first, later)
+    goal = env.physics.named.data.geom_xpos["goal"][:2]
+    np.testing.assert_allclose(goal, (6.0 * (rooms - 1.5) + 1.5, 0.0))
+    # and the robot reaches it there: placed on the seen goal, the episode ends with success
+    env.task.fixed_layout = None
+    env.reset()
+    env.physics.named.data.qpos["root"][:2] = goal
+    ts = env.step([0.0, 0.0])
+    assert ts.last() and ts.reward > 0 and facts(env)["reached"]
+
+
 def test_starts_and_buttons_are_drawn_in_the_first_room_apart():
     env = tasks.load("rooms", seed=1)
     for _ in range(200):

@@ -42,6 +42,16 @@ def test_states_of_a_rooms_run_find_the_press_and_its_phases(tmp_path, capsys):
     assert "| untrained |" in (run / "states.md").read_text()
 
 
+def test_states_of_an_earlier_checkpoint_write_to_its_run(tmp_path, capsys):
+    run = tiny_run(tmp_path, "rooms", time_limit_steps=30, press_radius=3.0)
+    checkpoint = run / "checkpoints" / "ep000000.npz"
+    assert checkpoint.is_file()
+    capsys.readouterr()
+    assert main(["states", str(checkpoint), "--episodes", "2"]) == 0
+    assert set(rows(run / "states.csv")) == {"untrained", "trained (episode 0)"}
+    assert (run / "states.png").is_file() and not (run / "checkpoints" / "states.png").exists()
+
+
 def test_phases_events_and_gains_on_a_recording():
     config = RunConfig(task="rooms", task_options={"time_limit_steps": 40, "press_radius": 3.0})
     env = make_env(config)

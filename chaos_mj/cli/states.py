@@ -12,7 +12,8 @@ HELP = ("the actor's internal state at an event fact (e.g. a button pressed): it
 
 def add_arguments(parser):
     parser.add_argument("run", type=Path, metavar="RUN",
-                        help="a run directory (its latest checkpoint)")
+                        help="a run directory (its latest checkpoint), or one of its checkpoint "
+                             "files (RUN/checkpoints/epNNNNNN.npz)")
     parser.add_argument("--episodes", type=int, default=20,
                         help="frozen episodes of each learner (default 20)")
     parser.add_argument("--event", default=None, metavar="FACT",
@@ -25,10 +26,10 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from chaos_mj.experiments.states import CSV, FIGURE, TABLE, analyse_run
+    from chaos_mj.experiments.states import CSV, FIGURE, TABLE, analyse_run, run_directory
     from chaos_mj.paths import check_writable
 
-    out = args.out if args.out is not None else args.run
+    out = args.out if args.out is not None else run_directory(args.run)
     if args.out is not None:
         check_writable(args.out, "--out", folder=True)
     print(analyse_run(args.run, episodes=args.episodes, event=args.event, out=args.out,

@@ -3,10 +3,11 @@
 
     chaos-mj states runs/rooms-chaotic-default-...-seed0 --episodes 20
     chaos-mj states RUN --event passed --out figures/
+    chaos-mj states RUN/checkpoints/ep000250.npz     # an earlier checkpoint of the run
 
-The run's latest checkpoint and its untrained learner (the same seed's initial weights) each
+The run's latest checkpoint (or the checkpoint file given) and its untrained learner (the same seed's initial weights) each
 act frozen for ``episodes`` episodes from the same starts (the frozen scores' fresh-layout
-seed). Writes to OUT (default: the run's directory): states.png (the states' 2-D PCA
+seed). Writes to OUT (default: the run's directory, that of a checkpoint file too): states.png (the states' 2-D PCA
 projection coloured by phase, untrained and trained side by side), states.md and states.csv
 (`StateSummary` per learner).
 """
@@ -30,7 +31,8 @@ FIGURE, TABLE, CSV = "states.png", "states.md", "states.csv"
 
 def analyse_run(run_dir, episodes: int = 20, event: str | None = None, out=None,
                 seed: int = FRESH_LAYOUT_SEED, allow_changed_model: bool = False) -> str:
-    """Record, summarise and draw; returns the markdown table (also written to OUT)."""
+    """Record, summarise and draw; returns the markdown table (also written to OUT).
+    `run_dir` is a run directory (its latest checkpoint) or one of its checkpoint files."""
     if episodes < 1:
         raise UserError(f"--episodes must be at least 1, got {episodes}")
     loaded = load_agent(run_dir, allow_changed_model)
@@ -45,13 +47,19 @@ def analyse_run(run_dir, episodes: int = 20, event: str | None = None, out=None,
         recording = states.record(env, agent, episodes, seed)
         rows.append(states.summarize(name, env, agent, recording, column))
         panels.append((name, recording, states.event_steps(recording, column)))
-    out = Path(out) if out is not None else Path(run_dir)
+    out = Path(out) if out is not None else run_directory(run_dir)
     out.mkdir(parents=True, exist_ok=True)
     draw(out / FIGURE, panels, env.task, names, fact.label)
     write_csv(out / CSV, rows)
     text = table(rows, fact.label, loaded.run_config.task, episodes)
     (out / TABLE).write_text(text)
     return text
+
+
+def run_directory(path) -> Path:
+    """The run directory of a run directory or of a checkpoint file (RUN/checkpoints/*.npz)."""
+    path = Path(path)
+    return path.parent.parent if path.is_file() else path
 
 
 def _number(value: float, digits: int = 3) -> str:
