@@ -79,7 +79,8 @@ class RoomsLayout(NamedTuple):
 
 DEFAULTS = dict(rooms=2, memory=False, goal_reward=0.8, button_reward=0.0, wall_penalty=0.0,
                 press_radius=0.5, goal_radius=0.6, time_limit_steps=1000, n_cells=72,
-                rays_per_cell=3, sensor_range=20.0, spawn_clearance=0.2, robot="two_wheeled")
+                rays_per_cell=3, sensor_range=20.0, wall_range=None, spawn_clearance=0.2,
+                robot="two_wheeled")
 """The options and their defaults (docs/rooms.md says what each does)."""
 
 
@@ -111,6 +112,10 @@ class Options(collections.namedtuple("Options", DEFAULTS, defaults=DEFAULTS.valu
         for name in ("press_radius", "goal_radius", "sensor_range"):
             if getattr(values, name) <= 0:
                 fail(name, "positive")
+        wall_range = values.wall_range
+        if wall_range is not None and (isinstance(wall_range, bool) or not isinstance(
+                wall_range, (int, float)) or not math.isfinite(wall_range) or wall_range <= 0):
+            fail("wall_range", "a positive number or null (the sensor_range)")
         if not 0 <= values.spawn_clearance <= 1:
             fail("spawn_clearance", "within [0, 1]")
         for name, top in (("time_limit_steps", 1_000_000), ("n_cells", 3600),
@@ -218,11 +223,19 @@ class Rooms(ChaosTask):
         self._robot_geoms = robot_geoms
         self._blocking = ~robot_geoms & (model.geom_contype > 0) & \
             (np.isin(model.geom_group, (WALL_GROUP, UNSEEN_GROUP)))
-        self._vision = OmniVision(model, body_exclude=robot,
-                                  geom_groups=(GOAL_GROUP, BUTTON_GROUP, WALL_GROUP),
-                                  n_cells=self.options.n_cells,
-                                  rays_per_cell=self.options.rays_per_cell,
-                                  sensor_range=self.options.sensor_range)
+        rings = dict(n_cells=self.options.n_cells, rays_per_cell=self.options.rays_per_cell)
+        wall_range = self.options.wall_range
+        if wall_range is None or wall_range == self.options.sensor_range:
+            self._vision = OmniVision(model, body_exclude=robot,
+                                      geom_groups=(GOAL_GROUP, BUTTON_GROUP, WALL_GROUP),
+                                      sensor_range=self.options.sensor_range, **rings)
+            self._wall_vision = None
+        else:  # the wall ring on its own range, the others on the sensor's
+            self._vision = OmniVision(model, body_exclude=robot,
+                                      geom_groups=(GOAL_GROUP, BUTTON_GROUP),
+                                      sensor_range=self.options.sensor_range, **rings)
+            self._wall_vision = OmniVision(model, body_exclude=robot, geom_groups=(WALL_GROUP,),
+                                           sensor_range=wall_range, **rings)
         self._drive = paths.drive(physics)
         self._radius = contract.robot_footprint(model, robot)
         self._bound = (model, data)
@@ -382,8 +395,11 @@ class Rooms(ChaosTask):
         self._ensure_bound(physics)
         root = self._root_qpos
         origin = site_position(root, self._sensor_offset, self._origin)
-        cells = self._vision.read(physics.data.ptr, origin, heading_of(root))
-        return collections.OrderedDict(goal=cells[0], button=cells[1], walls=cells[2])
+        heading = heading_of(root)
+        cells = self._vision.read(physics.data.ptr, origin, heading)
+        walls = (cells[2] if self._wall_vision is None
+                 else self._wall_vision.read(physics.data.ptr, origin, heading)[0])
+        return collections.OrderedDict(goal=cells[0], button=cells[1], walls=walls)
 
     def get_reward(self, physics) -> float:
         if self._reached:
@@ -399,7 +415,7 @@ class Rooms(ChaosTask):
 def rooms(random=None, environment_kwargs=None, **options) -> control.Environment:
     """The rooms task; ``options``: rooms, memory, goal_reward, button_reward, wall_penalty,
     press_radius, goal_radius, time_limit_steps, n_cells, rays_per_cell, sensor_range,
-    spawn_clearance, robot (docs/rooms.md)."""
+    wall_range, spawn_clearance, robot (docs/rooms.md)."""
     values = Options.checked(**options)
     physics = build_physics(values)
     task = Rooms(values, random=random)

@@ -111,6 +111,26 @@ def test_the_goal_is_seen_where_it_is_reached_in_every_episode(rooms):
     assert ts.last() and ts.reward > 0 and facts(env)["reached"]
 
 
+def test_the_wall_ring_can_have_its_own_range():
+    def seen(**options):
+        env = placed(BUTTON_SOUTH, **options)
+        return env.task.get_observation(env.physics)
+
+    default, same, short = seen(), seen(wall_range=20.0), seen(wall_range=3.0)
+    for name in ("goal", "button", "walls"):
+        np.testing.assert_array_equal(default[name], same[name])
+    for name in ("goal", "button"):
+        np.testing.assert_array_equal(default[name], short[name])
+    # closeness 1 - d / range: a wall at d (the cell's mean) reads 1 - d / 3 on the short
+    # ring, and nothing beyond 3 m (cells whose rays straddle 3 m left out)
+    d = 20.0 * (1.0 - default["walls"])
+    near, far = d < 2.7, d > 3.3
+    assert near.sum() >= 5 and far.sum() >= 5
+    np.testing.assert_allclose(short["walls"][near], 1.0 - d[near] / 3.0, atol=1e-9)
+    assert not short["walls"][far].any()
+    assert 0 < np.count_nonzero(short["walls"]) < np.count_nonzero(default["walls"]) == 72
+
+
 def test_starts_and_buttons_are_drawn_in_the_first_room_apart():
     env = tasks.load("rooms", seed=1)
     for _ in range(200):
@@ -168,6 +188,7 @@ def test_three_rooms_need_both_buttons():
     ({"memory": "yes"}, "memory must be true or false"),
     ({"doors": 1}, "unknown rooms option"),
     ({"press_radius": 0}, "press_radius must be positive"),
+    ({"wall_range": -1}, "wall_range must be a positive number or null"),
 ])
 def test_bad_options_are_one_task_error(options, message):
     with pytest.raises(tasks.TaskError, match=message):
