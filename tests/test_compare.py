@@ -215,20 +215,26 @@ def test_a_baselines_episodes_record_the_task_facts_as_a_run_does():
     assert expected[0]["wall_steps"] > 0  # the straight drive met a wall
 
 
-def test_compare_reports_the_task_facts_of_every_learner(tmp_path):
-    pytest.importorskip("stable_baselines3")
-    stdout = run_compare(tmp_path, "chaotic,ppo", env_steps=400, seeds="1", workers="1",
+@pytest.mark.parametrize("agents", ["chaotic,noise", "chaotic,ppo"])
+def test_compare_reports_the_task_facts_of_every_learner(tmp_path, agents):
+    if "ppo" in agents:
+        pytest.importorskip("stable_baselines3")
+    stdout = run_compare(tmp_path, agents, env_steps=400, seeds="1", workers="1",
                          flags=["--task", "rooms", "--task-option", "time_limit_steps=100"])
-    for agent in ("chaotic", "ppo"):
+    names = agents.split(",")
+    for agent in names:
         episodes = read_rows(tmp_path / "runs" / f"{agent}-seed0" / "episodes.csv")
         assert list(episodes[0])[4:] == ["pressed", "passed", "wall_steps"] and len(episodes) == 4
     chaotic_metrics = read_rows(tmp_path / "runs" / "chaotic-seed0" / "metrics.csv")
     chaotic_episodes = read_rows(tmp_path / "runs" / "chaotic-seed0" / "episodes.csv")
-    assert ([row["wall_steps"] for row in chaotic_episodes]
-            == [row["wall_steps"] for row in chaotic_metrics])
+    for column in ("pressed", "passed", "wall_steps"):  # as metrics.csv has them (bools as 0/1)
+        assert ([int(row[column] in ("1", "True")) if column != "wall_steps" else row[column]
+                 for row in chaotic_metrics]
+                == [int(row[column]) if column != "wall_steps" else row[column]
+                    for row in chaotic_episodes])
     rows = read_rows(tmp_path / "compare.csv")
-    for row, agent in zip(rows, ("chaotic", "ppo")):
-        episodes = read_rows(tmp_path / "runs" / f"{agent}-seed0" / "episodes.csv")
+    for row in rows:
+        episodes = read_rows(tmp_path / "runs" / f"{row['agent']}-seed0" / "episodes.csv")
         assert float(row["wall_steps_last100"]) == pytest.approx(
             np.mean([int(e["wall_steps"]) for e in episodes]))
     assert "| button pressed (share, last 100) | through door (share, last 100) |" in stdout
