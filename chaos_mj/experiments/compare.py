@@ -145,7 +145,8 @@ def make_jobs(agents, seeds, env_steps: int, out: Path, presets: dict | None = N
     presets, agent_options = presets or {}, agent_options or {}
     task_options = dict(task_options or {})
     task = tasks.canonical_name(task)
-    env = make_env(RunConfig(task=task, task_options=task_options))  # bad ones fail here, not in a worker
+    # bad ones fail here, not in a worker
+    env = make_env(RunConfig(task=task, task_options=task_options))
     facts = tuple(fact for fact in env.task.EPISODE_FACTS if not fact.success)
     configs = {agent: RunConfig(task=task, agent=agent,
                                 preset=presets.get(agent, "default"),
@@ -193,7 +194,8 @@ def actor_critic_log(job: Job) -> RunLog:
     # The task's success fact, as the run recorded it.
     successes = success_flags(metrics, run.success_column())
     rows = [{"episode": row["episode"], "steps": row["steps"], SUCCESS: succeeded,
-             "env_steps": row["env_steps"], **{fact.column: int(row[fact.column]) for fact in job.facts}}
+             "env_steps": row["env_steps"],
+             **{fact.column: int(row[fact.column]) for fact in job.facts}}
             for row, succeeded in zip(metrics, successes)]
     episodes = [row for row in rows if row["env_steps"] <= job.env_steps]
     write_episodes(job.run_dir / "episodes.csv", episodes, job.facts)
