@@ -217,8 +217,7 @@ class Rooms(ChaosTask):
         self._buttons = [mocap(f"button_{k}") for k in range(1, self.n_doors + 1)]
         self._pads = [id_of("GEOM", f"pad_{k}") for k in range(1, self.n_doors + 1)]
         self._pad_rgba = model.geom_rgba[self._pads[0]].copy()
-        self._goal = mocap("goal")
-        self._goal_xy = np.array(goal_xy(self.n_doors + 1))
+        self._goal_xy = np.array(goal_xy(self.n_doors + 1))  # the model's own (build_physics)
         robot_geoms = np.array([contract.in_subtree(model, g, robot) for g in range(model.ngeom)])
         self._robot_geoms = robot_geoms
         self._blocking = ~robot_geoms & (model.geom_contype > 0) & \
@@ -313,7 +312,6 @@ class Rooms(ChaosTask):
         self._root_qvel[:] = 0.0
         for door, door_x in zip(self._doors, self._door_x):
             data.mocap_pos[door] = (door_x, 0.0, 0.0)
-        data.mocap_pos[self._goal, :2] = self._goal_xy
         for button, pad, (bx, by) in zip(self._buttons, self._pads, layout.buttons):
             data.mocap_pos[button] = (bx, by, 0.0)
             physics.model.ptr.geom_rgba[pad] = self._pad_rgba

@@ -26,8 +26,7 @@ import numpy as np
 from chaos_mj.errors import UserError
 from chaos_mj.training import RunConfig, make_agent, make_env
 from chaos_mj.training.config import parse_assignments
-
-SATURATION_LEVEL = 0.45
+from chaos_mj.training.episode import SATURATION_LEVEL  # the metrics' hidden_saturation level
 
 
 def held_input_wandering(config: RunConfig, dark: tuple[str, ...] = (), steps: int = 300,
