@@ -1,10 +1,11 @@
 """Every number TD3-CBRL uses: the reservoir, the readout, the twin critics and TD3's rates.
 
 `TD3CBRLConfig` is a frozen dataclass like the other learners' configs (a docstring per
-field); its defaults are the ``"default"`` preset. Where a field says "TD3", the value is
-TD3's published one (Fujimoto, van Hoof & Meger 2018, and their reference code); "choice"
-marks a value chosen here. The TD3-CBRL paper's own values could not be read (see
-docs/td3_cbrl.md, "Sources"), so there is no separate "paper" preset.
+field); its defaults are the ``"default"`` preset, and ``"td3_sizes"`` is the same with
+TD3's network sizes. Where a field says "TD3", the value is TD3's published one (Fujimoto,
+van Hoof & Meger 2018, and their reference code); "choice" marks a value chosen here. The
+TD3-CBRL paper's own values could not be read (see docs/td3_cbrl.md, "Sources"), so there is
+no separate "paper" preset.
 """
 
 from __future__ import annotations
@@ -51,12 +52,15 @@ class TD3CBRLConfig(ConfigFields):
     episodes, as the other learners' hidden states do."""
 
     # --- actor readout and twin critics (TD3) ---
-    actor_hidden: int = 256
+    actor_hidden: int = 64
     """Hidden ReLU units of the actor readout mu(x) = tanh(W2 relu(W1 x + b1) + b2); 0 makes
-    it linear, mu(x) = tanh(W1 x + b1). TD3's reference code: 256."""
+    it linear, mu(x) = tanh(W1 x + b1). Choice: 64 (TD3's reference code: 256, the
+    ``td3_sizes`` preset); on reach_avoid seed 0 both learn in about the same env steps,
+    and 64 takes a third of the time per step (docs/td3_cbrl.md)."""
 
-    critic_hidden: int = 256
-    """Hidden ReLU units of each critic's two layers, Q(s, a). TD3's reference code: 256."""
+    critic_hidden: int = 64
+    """Hidden ReLU units of each critic's two layers, Q(s, a). Choice: 64, as actor_hidden
+    (TD3's reference code: 256)."""
 
     actor_lr: float = 3e-4
     """Adam learning rate of the actor readout. TD3's reference code: 3e-4."""
@@ -82,8 +86,8 @@ class TD3CBRLConfig(ConfigFields):
     noise_clip: float = 0.5
     """The smoothing noise is clipped to [-c, c]. TD3: 0.5."""
 
-    batch_size: int = 256
-    """Transitions per minibatch. TD3's reference code: 256."""
+    batch_size: int = 64
+    """Transitions per minibatch. Choice: 64, as actor_hidden (TD3's reference code: 256)."""
 
     buffer_size: int = 50_000
     """Replay buffer capacity in states (about as many transitions; the oldest overwritten).
@@ -122,8 +126,10 @@ class TD3CBRLConfig(ConfigFields):
 
 
 PRESETS: dict[str, TD3CBRLConfig] = {
-    # TD3's published rates and sizes, the reservoir's values chosen (docs/td3_cbrl.md).
+    # TD3's published rates, 64-unit networks, the reservoir's values chosen (docs/td3_cbrl.md).
     "default": TD3CBRLConfig(),
+    # The same with TD3's published sizes: 256-unit networks, minibatches of 256.
+    "td3_sizes": TD3CBRLConfig(actor_hidden=256, critic_hidden=256, batch_size=256),
 }
 
 
