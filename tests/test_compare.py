@@ -38,7 +38,12 @@ def test_short_compare_writes_table_and_plot(tmp_path):
         assert 0 < int(row["env_steps"]) <= 1500 and int(row["episodes"]) >= 1
         assert 0.0 <= float(row["success_last100"]) <= 1.0
         assert row["env_steps_to_0.9"] == ""  # 100 episodes never fit in 1500 steps
+        # the wall time per env step is the run's wall time (rounded to 0.1 s) over its steps
+        assert float(row["wall_ms_per_env_step"]) == pytest.approx(
+            1000 * float(row["wall_time_s"]) / int(row["env_steps"]),
+            abs=1000 * 0.051 / int(row["env_steps"]) + 1e-3)
     text = (tmp_path / "compare.md").read_text()
+    assert "| wall time per env step (ms) |" in text
     assert text in stdout
     # the command that repeats it: the flags that differ from the defaults
     assert (f"`chaos-mj compare --seeds 1 --env-steps 1500 --agents noise,chaotic --out {tmp_path}`"

@@ -74,6 +74,17 @@ def test_it_follows_both_protocols_and_is_sized_from_the_task_specs():
     assert np.all((actions >= [-1.0, 0.0]) & (actions <= [1.0, 1.0]))
 
 
+def test_the_td3_sizes_preset_is_the_default_with_td3s_network_sizes():
+    default, td3 = (SPEC.make_config(name, {}) for name in ("default", "td3_sizes"))
+    assert (default.actor_hidden, default.critic_hidden, default.batch_size) == (64, 64, 64)
+    assert (td3.actor_hidden, td3.critic_hidden, td3.batch_size) == (256, 256, 256)
+    sizes = {"actor_hidden": 64, "critic_hidden": 64, "batch_size": 64}
+    assert SPEC.make_config("td3_sizes", sizes) == default
+    state = SPEC.learner_class(td3, N_IN, N_OUT, 0).state_dict()
+    assert state["actor.W0"].shape == (256, td3.n_reservoir)
+    assert state["critic1.W1"].shape == (256, 256)
+
+
 def test_the_reservoir_has_the_spectral_radius_of_its_config():
     for rho in (0.5, 1.5):
         W_rec = make(spectral_radius=rho).state_dict()["W_rec"]

@@ -24,7 +24,8 @@ share that pressed the button and went through the door, the steps touching a wa
 say where a learner that does not succeed stops;
 environment steps when the 100-episode success rate first reaches 0.9 (the sweep's
 `episodes_to_success`, the one definition); wall time of the run (the actor-critics: their
-training sessions, from timing.json; a baseline: the whole job).
+training sessions, from timing.json; a baseline: the whole job), and that time per
+environment step of the run.
 
 The baselines (`chaos_mj.experiments.baselines`) are Stable-Baselines3's PPO("MlpPolicy")
 and sb3-contrib's RecurrentPPO("MlpLstmPolicy"), with their default hyper-parameters, on the
@@ -345,6 +346,8 @@ def summarize_run(log: RunLog) -> dict:
         "steps_last100": float("nan") if steps is None else steps,
         "env_steps_to_0.9": steps_to_success(log.episodes),
         "wall_time_s": round(log.wall_time, 1),
+        "wall_ms_per_env_step": (round(1000.0 * log.wall_time / log.episodes[-1]["env_steps"], 3)
+                                 if log.episodes else float("nan")),
         **facts,
     }
 
@@ -376,15 +379,17 @@ def summarize_agent(rows: list[dict], facts: tuple = ()) -> dict:
     return {"agent": rows[0]["agent"], "success_last100": mean_sd("success_last100", 2),
             "steps_last100": mean_sd("steps_last100", 0), "env_steps_to_0.9": to_target,
             "wall_time_s": mean_sd("wall_time_s", 0),
+            "wall_ms_per_env_step": mean_sd("wall_ms_per_env_step", 2),
             **{fact_key(fact): mean_sd(fact_key(fact), 0 if fact.counted else 2) for fact in facts}}
 
 
 # ---------------------------------------------------------------------------- output
 
 RUN_COLUMNS = ("agent", "seed", "episodes", "env_steps", "success_last100", "steps_last100",
-               "env_steps_to_0.9", "wall_time_s")
+               "env_steps_to_0.9", "wall_time_s", "wall_ms_per_env_step")
 SUMMARY_HEADER = ("learner", "success (last 100)", "steps to goal (last 100)",
-                  "env steps to 100-ep success 0.9 (median)", "wall time per run (s)")
+                  "env steps to 100-ep success 0.9 (median)", "wall time per run (s)",
+                  "wall time per env step (ms)")
 
 
 def markdown_table(header, rows) -> str:
@@ -404,7 +409,8 @@ def report(runs: list[dict], env_steps: int, command: str, setting: str = "",
                 f"{row['success_last100']:.2f}", f"{row['steps_last100']:.0f}",
                 *(fact_cell(row[fact_key(fact)], fact) for fact in facts),
                 "—" if row["env_steps_to_0.9"] is None else f"{row['env_steps_to_0.9']:,}",
-                f"{row['wall_time_s']:.0f}"] for row in runs]
+                f"{row['wall_time_s']:.0f}", f"{row['wall_ms_per_env_step']:.2f}"]
+               for row in runs]
     fact_headers = [fact_header(fact) for fact in facts]
     return "\n\n".join([
         f"# {task}: {env_steps:,} environment steps per run",
@@ -412,10 +418,12 @@ def report(runs: list[dict], env_steps: int, command: str, setting: str = "",
         markdown_table((*SUMMARY_HEADER[:3], *fact_headers, *SUMMARY_HEADER[3:]),
                        [[LABELS[s["agent"]], s["success_last100"], s["steps_last100"],
                          *(s[fact_key(fact)] for fact in facts),
-                         s["env_steps_to_0.9"], s["wall_time_s"]] for s in summary]),
+                         s["env_steps_to_0.9"], s["wall_time_s"], s["wall_ms_per_env_step"]]
+                        for s in summary]),
         "Per run:",
         markdown_table(("learner", "seed", "episodes", "env steps", "success (last 100)",
-                        "steps (last 100)", *fact_headers, "env steps to 0.9", "wall time (s)"),
+                        "steps (last 100)", *fact_headers, "env steps to 0.9", "wall time (s)",
+                        "wall time per env step (ms)"),
                        per_run),
         "Steps to goal count a failed episode as its full length (the task's time limit). "
         "Mean ± sd over seeds; env steps to 0.9: the median over the seeds that got there.",

@@ -69,7 +69,7 @@ def _td3_cbrl_class() -> type:
     try:
         from chaos_mj.learners.td3_cbrl.learner import TD3CBRL
     except ImportError as exc:
-        if exc.name not in ("jax", "jaxlib", "optax"):
+        if exc.name not in ("jax", "jaxlib", "optax", "threadpoolctl"):
             raise
         raise UserError("td3_cbrl needs the td3 extra: pip install '.[td3]'") from None
     return TD3CBRL

@@ -4,8 +4,8 @@
 field); its defaults are the ``"default"`` preset, and ``"td3_sizes"`` is the same with
 TD3's network sizes. Where a field says "TD3", the value is TD3's published one (Fujimoto,
 van Hoof & Meger 2018, and their reference code); "choice" marks a value chosen here. The
-TD3-CBRL paper's own values could not be read (see docs/td3_cbrl.md, "Sources"), so there is
-no separate "paper" preset.
+TD3-CBRL paper's own values could not be read (docs/td3_cbrl.md, "Sizes and rates"), so
+there is no separate "paper" preset.
 """
 
 from __future__ import annotations

@@ -31,6 +31,7 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from chaos_mj.learners.noise.learner import decode_rng_state, encode_rng_state
 from chaos_mj.learners.recurrent import checked_action_bounds, checked_arrays, read_only
@@ -45,6 +46,26 @@ SCALARS = ("last_td", "last_output_change", "in_episode", "env_steps", "updates"
 LABEL = "td3_cbrl agent state"
 HOST_NETS = ("actor", "critic1", "actor_target", "critic1_target", "critic2_target")
 """The networks acting and the TD error read, kept as numpy copies (`TD3CBRL._refresh`)."""
+
+
+@functools.lru_cache(maxsize=1)
+def numpy_blas():
+    """numpy's BLAS library as threadpoolctl controls it (looked up once, on first use)."""
+    return ThreadpoolController().select(user_api="blas")
+
+
+def one_blas_thread(method):
+    """Run `method` with numpy's BLAS on one thread. OpenBLAS splits a matrix-vector product
+    over its threads (one per core by default), the split changes the last bits of the
+    reservoir's and the readout's products, and the chaos takes two such runs apart within
+    an episode; on one thread a seed gives the same run whatever the machine's core count.
+    The limit is set and restored around each call (about 10 us), not for the process."""
+    @functools.wraps(method)
+    def wrapped(*args, **kwargs):
+        with numpy_blas().limit(limits=1):
+            return method(*args, **kwargs)
+
+    return wrapped
 
 
 @functools.lru_cache(maxsize=8)
@@ -73,6 +94,7 @@ class TD3CBRL:
     `env_steps` (transitions stored), `updates` (critic updates done).
     """
 
+    @one_blas_thread
     def __init__(self, config: TD3CBRLConfig, n_inputs: int, n_outputs: int, seed: int,
                  action_bounds=None):
         """`action_bounds`: (low, high), finite numbers or one per output; default (-0.5, 0.5)."""
@@ -149,6 +171,7 @@ class TD3CBRL:
         self.last_output_change = float(np.mean(np.abs(action - previous)))
         return action
 
+    @one_blas_thread
     def begin_episode(self, obs) -> np.ndarray:
         """Start an episode on obs0 (x = 0 first if reset_reservoir_each_episode): the
         reservoir steps on it; returns the action of its state."""
@@ -158,6 +181,7 @@ class TD3CBRL:
         self.buffer.forget_current()
         return self._act(self._next_state(x, s))
 
+    @one_blas_thread
     def observe(self, reward: float, obs, discount: float, last: bool, learn: bool = True):
         """The answer to the last action: the reservoir steps on obs; TD of the transition;
         if learn, store it and update (TD3, after warm-up); the next action unless last."""
@@ -231,12 +255,14 @@ class TD3CBRL:
             raise ValueError(f"hidden state must be {self.x.shape[0]} finite floats")
         self.x = x
 
+    @one_blas_thread
     def dynamics_step(self, obs, state) -> tuple[np.ndarray, np.ndarray]:
         """PURE: (next reservoir state on obs, its action). Changes nothing, draws nothing."""
         x = self._next_state(self._as_vector(state, self.x.shape[0], "state"),
                              self._as_vector(obs, self.n_inputs, "observation"))
         return x, self._emit(self._readout(x))
 
+    @one_blas_thread
     def action_from_state(self, state) -> np.ndarray:
         """PURE: the action of reservoir state x, the bounds' range of mu(x)."""
         return self._emit(self._readout(self._as_vector(state, self.x.shape[0], "state")))
