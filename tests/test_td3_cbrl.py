@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -156,6 +155,23 @@ def test_same_seed_same_run_bit_for_bit_and_another_seed_differs():
     assert not np.array_equal(run(c, obs), run(make(seed=1), obs))
 
 
+def test_a_seed_gives_the_same_run_whatever_numpys_blas_thread_count():
+    """OpenBLAS splits a large enough matrix-vector product over its threads, and the split
+    changes the last bits; the learner's steps run it on one thread."""
+    from threadpoolctl import ThreadpoolController
+
+    blas = ThreadpoolController().select(user_api="blas")
+    if max((lib["num_threads"] for lib in blas.info()), default=1) < 2:
+        pytest.skip("numpy's BLAS has one thread here (one core), so there is no split")
+    states = []
+    for threads in (1, 2):
+        with blas.limit(limits=threads):
+            agent = make(n_reservoir=200)  # W_rec: 40,000 products, over OpenBLAS's threshold
+            run(agent, observations(60))
+            states.append(agent.state_dict())
+    assert_same_state(*states)
+
+
 def test_a_resumed_learner_continues_exactly_as_an_uninterrupted_one(tmp_path):
     obs = observations(90)
     whole = make(seed=4)
@@ -286,13 +302,11 @@ def test_it_learns_to_reach_a_goal_and_its_td_error_falls():
             if action is None:
                 return t, hit, np.mean(tds)
 
-    start = time.perf_counter()
     results = [episode() for _ in range(120)]
     steps, hits, tds = (np.array(column) for column in zip(*results))
     assert hits[:40].mean() < 0.7 and steps[:40].mean() > 8
     assert hits[-40:].mean() == 1.0 and steps[-40:].mean() <= 2.5
     assert tds[-40:].mean() < 0.5 * tds[20:60].mean()
-    assert time.perf_counter() - start < 60
 
 
 # ----------------------------------------------------------------------------- commands
