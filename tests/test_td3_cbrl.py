@@ -158,9 +158,9 @@ def test_same_seed_same_run_bit_for_bit_and_another_seed_differs():
 def test_a_seed_gives_the_same_run_whatever_numpys_blas_thread_count():
     """OpenBLAS splits a large enough matrix-vector product over its threads, and the split
     changes the last bits; the learner's steps run it on one thread."""
-    from threadpoolctl import ThreadpoolController
+    from chaos_mj.learners.td3_cbrl.learner import numpy_blas
 
-    blas = ThreadpoolController().select(user_api="blas")
+    blas = numpy_blas()
     if max((lib["num_threads"] for lib in blas.info()), default=1) < 2:
         pytest.skip("numpy's BLAS has one thread here (one core), so there is no split")
     states = []

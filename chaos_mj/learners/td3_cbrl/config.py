@@ -56,7 +56,7 @@ class TD3CBRLConfig(ConfigFields):
     """Hidden ReLU units of the actor readout mu(x) = tanh(W2 relu(W1 x + b1) + b2); 0 makes
     it linear, mu(x) = tanh(W1 x + b1). Choice: 64 (TD3's reference code: 256, the
     ``td3_sizes`` preset); on reach_avoid seed 0 both learn in about the same env steps,
-    and 64 takes a third of the time per step (docs/td3_cbrl.md)."""
+    and 64 takes a quarter of the time per step (docs/td3_cbrl.md)."""
 
     critic_hidden: int = 64
     """Hidden ReLU units of each critic's two layers, Q(s, a). Choice: 64, as actor_hidden
